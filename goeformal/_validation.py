@@ -1,0 +1,110 @@
+"""Private input cleaning shared by every public entry point.
+
+Each function takes the user's value and the *name of the argument* it came from, so
+that every error message names the argument and the violated condition.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "PROB_ATOL",
+    "as_distribution",
+    "as_stochastic_matrix",
+    "check_int",
+    "check_real",
+]
+
+#: Absolute tolerance on row sums / total mass of user-supplied probabilities.
+#: 1e-9 accepts matrices typed with ~10 significant digits or built by floating-point
+#: division, and still rejects any genuinely non-normalised input (e.g. the paper's
+#: rows that sum to 2).
+PROB_ATOL = 1e-9
+
+
+def _as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be an array of real numbers ({exc})") from None
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite (found NaN or inf)")
+    return arr
+
+
+def as_stochastic_matrix(value: ArrayLike, name: str = "P") -> NDArray[np.float64]:
+    """Return a validated, read-only copy of a row-stochastic matrix."""
+    arr = _as_float_array(value, name)
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
+        raise ValueError(f"{name} must be a square 2-D matrix, got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name} must have at least one state")
+    if np.any(arr < 0):
+        i, j = np.argwhere(arr < 0)[0]
+        raise ValueError(f"{name} must be non-negative; {name}[{i}, {j}] = {arr[i, j]}")
+    sums = arr.sum(axis=1)
+    bad = np.flatnonzero(np.abs(sums - 1.0) > PROB_ATOL)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(
+            f"{name} must be row-stochastic; row {i} sums to {float(sums[i])!r} "
+            f"({bad.size} row(s) off by more than {PROB_ATOL})"
+        )
+    arr = arr / sums[:, None]  # remove the sub-tolerance rounding
+    arr.setflags(write=False)
+    return arr
+
+
+def as_distribution(value: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
+    """Return a validated, read-only probability vector of length ``n``."""
+    arr = _as_float_array(value, name)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+    if np.any(arr < 0):
+        raise ValueError(f"{name} must be non-negative; min entry is {float(arr.min())!r}")
+    total = arr.sum()
+    if abs(total - 1.0) > PROB_ATOL:
+        raise ValueError(f"{name} must sum to 1, sums to {float(total)!r}")
+    arr = arr / total
+    arr.setflags(write=False)
+    return arr
+
+
+def check_real(
+    value: object,
+    name: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
+    """Validate a real scalar in an interval; return it as ``float``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    x = float(value)
+    if not np.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x!r}")
+    if low is not None and (x < low or (low_open and x == low)):
+        op = ">" if low_open else ">="
+        raise ValueError(f"{name} must be {op} {low}, got {x!r}")
+    if high is not None and (x > high or (high_open and x == high)):
+        op = "<" if high_open else "<="
+        raise ValueError(f"{name} must be {op} {high}, got {x!r}")
+    return x
+
+
+def check_int(value: object, name: str, *, low: int | None = None, high: int | None = None) -> int:
+    """Validate an integer scalar in ``[low, high]``; return it as ``int``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    x = int(value)
+    if low is not None and x < low:
+        raise ValueError(f"{name} must be >= {low}, got {x}")
+    if high is not None and x > high:
+        raise ValueError(f"{name} must be <= {high}, got {x}")
+    return x

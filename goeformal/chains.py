@@ -1,0 +1,473 @@
+"""Markov sources observed by Alice (Sec. II of the paper).
+
+States are 0-based everywhere in the code; the paper numbers them 1..|S|, and
+:func:`paper_chain` translates (state ``k`` here is the paper's state ``k + 1``).
+See ``docs/model.md`` for every convention.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Literal
+
+import networkx as nx
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import entr
+
+from goeformal._validation import as_distribution, as_stochastic_matrix, check_int, check_real
+
+__all__ = [
+    "MarkovSource",
+    "chain_graph",
+    "entropy_bits",
+    "is_irreducible",
+    "mixing_time",
+    "paper_chain",
+    "paper_g",
+    "period",
+    "random_ergodic",
+    "random_periodic",
+    "random_reducible",
+    "recurrent_classes",
+    "stationary_distribution",
+]
+
+_LN2 = math.log(2.0)
+
+
+def entropy_bits(p: ArrayLike, axis: int = -1) -> NDArray[np.float64] | float:
+    """Shannon entropy in bits, ``H(p) = -sum p log2 p`` with ``0 log 0 = 0``.
+
+    Uses :func:`scipy.special.entr`, which is exactly 0 at 0 (no NaN on point masses).
+
+    Examples
+    --------
+    >>> float(entropy_bits([0.5, 0.5]))
+    1.0
+    >>> float(entropy_bits([1.0, 0.0, 0.0]))
+    0.0
+    """
+    h = entr(np.asarray(p, dtype=float)).sum(axis=axis) / _LN2
+    return float(h) if np.ndim(h) == 0 else h
+
+
+# --------------------------------------------------------------------------- structure
+
+
+def chain_graph(P: ArrayLike) -> nx.DiGraph:
+    """Directed graph with an edge ``i -> j`` wherever ``P[i, j] > 0``."""
+    P = np.asarray(P)
+    g = nx.DiGraph()
+    g.add_nodes_from(range(P.shape[0]))
+    g.add_edges_from(zip(*np.nonzero(P > 0), strict=True))
+    return g
+
+
+def is_irreducible(P: ArrayLike) -> bool:
+    """True when every state reaches every other (one strongly connected class)."""
+    return nx.is_strongly_connected(chain_graph(P))
+
+
+def recurrent_classes(P: ArrayLike) -> list[list[int]]:
+    """Closed communicating classes (attracting components), each sorted, ordered by min state."""
+    comps = nx.attracting_components(chain_graph(P))
+    return sorted((sorted(int(v) for v in c) for c in comps), key=lambda c: c[0])
+
+
+def _class_period(g: nx.DiGraph, nodes: list[int]) -> int:
+    # networkx has is_aperiodic but no period: gcd of level(u) + 1 - level(v) over the
+    # edges of a BFS of the strongly connected class (standard construction).
+    sub = g.subgraph(nodes)
+    root = nodes[0]
+    level = nx.single_source_shortest_path_length(sub, root)
+    d = 0
+    for u, v in sub.edges():
+        d = math.gcd(d, level[u] + 1 - level[v])
+    return abs(d) if d else 1
+
+
+def period(P: ArrayLike) -> int:
+    """Period of the chain: the lcm of the periods of its recurrent classes.
+
+    For an irreducible chain this is the usual period; in general it is the smallest
+    ``d`` such that ``P^(n d)`` converges for every start.
+    """
+    g = chain_graph(P)
+    return math.lcm(*(_class_period(g, c) for c in recurrent_classes(P)))
+
+
+def _stationary_on_class(P: NDArray[np.float64], cls: list[int]) -> NDArray[np.float64]:
+    """Exact stationary law of an irreducible block: solve pi (Q - I) = 0, sum(pi) = 1."""
+    Q = P[np.ix_(cls, cls)]
+    k = len(cls)
+    # Replace one balance equation by the normalisation: a square, non-singular system
+    # for an irreducible block (exact linear solve, no power iteration).
+    A = (Q - np.eye(k)).T
+    A[-1, :] = 1.0
+    b = np.zeros(k)
+    b[-1] = 1.0
+    pi = np.linalg.solve(A, b)
+    pi = np.clip(pi, 0.0, None)  # round-off only: the exact solution is positive
+    return pi / pi.sum()
+
+
+def stationary_distribution(
+    P: ArrayLike, mu0: ArrayLike | None = None
+) -> NDArray[np.float64]:
+    """Stationary distribution of ``P`` by an exact linear solve.
+
+    With a single recurrent class the stationary law is unique and returned. With
+    several, it is not: pass ``mu0`` to get the long-run (Cesàro) law
+    ``lim (1/n) sum_t mu0 P^t`` reached from ``mu0``.
+
+    Examples
+    --------
+    >>> stationary_distribution([[0.5, 0.5], [0.25, 0.75]]).round(6).tolist()
+    [0.333333, 0.666667]
+    """
+    P = as_stochastic_matrix(P, "P")
+    n = P.shape[0]
+    classes = recurrent_classes(P)
+    if len(classes) == 1:
+        mu = np.zeros(n)
+        mu[classes[0]] = _stationary_on_class(P, classes[0])
+        return mu
+    if mu0 is None:
+        raise ValueError(
+            f"P has {len(classes)} recurrent classes, so its stationary distribution is not "
+            "unique; pass mu0 to get the long-run law reached from mu0"
+        )
+    mu0 = as_distribution(mu0, n, "mu0")
+    absorb = _absorption_probabilities(P, classes)  # (n, n_classes)
+    weights = mu0 @ absorb
+    mu = np.zeros(n)
+    for w, cls in zip(weights, classes, strict=True):
+        mu[cls] += w * _stationary_on_class(P, cls)
+    return mu
+
+
+def _absorption_probabilities(
+    P: NDArray[np.float64], classes: list[list[int]]
+) -> NDArray[np.float64]:
+    """``A[x, c]`` = probability that the chain started at ``x`` ends in class ``c``."""
+    n = P.shape[0]
+    rec = np.zeros(n, dtype=bool)
+    A = np.zeros((n, len(classes)))
+    for c, cls in enumerate(classes):
+        rec[cls] = True
+        A[cls, c] = 1.0
+    trans = np.flatnonzero(~rec)
+    if trans.size:
+        Q = P[np.ix_(trans, trans)]
+        R = np.stack([P[np.ix_(trans, cls)].sum(axis=1) for cls in classes], axis=1)
+        A[trans] = np.linalg.solve(np.eye(trans.size) - Q, R)
+    return A
+
+
+def mixing_time(P: ArrayLike, eps: float = 0.25, *, max_steps: int = 2**20) -> float:
+    """Total-variation mixing time ``min{t : max_x TV(P^t(x, .), mu) <= eps}``.
+
+    ``d(t) = max_x TV(P^t(x, .), mu)`` is non-increasing in ``t``, so the time is found
+    by doubling then bisection on matrix powers. Returns ``math.inf`` when the chain
+    never mixes (periodic, or several recurrent classes) or needs more than
+    ``max_steps`` steps.
+    """
+    P = as_stochastic_matrix(P, "P")
+    eps = check_real(eps, "eps", low=0.0, high=1.0, low_open=True, high_open=True)
+    max_steps = check_int(max_steps, "max_steps", low=1)
+    if len(recurrent_classes(P)) > 1:
+        return math.inf
+    mu = stationary_distribution(P)
+
+    def dist(M: NDArray[np.float64]) -> float:
+        return float(0.5 * np.abs(M - mu).sum(axis=1).max())
+
+    if dist(np.eye(P.shape[0])) <= eps:
+        return 0
+    t, M = 1, P.copy()
+    while dist(M) > eps:
+        if 2 * t > max_steps:
+            return math.inf
+        M = M @ M
+        t *= 2
+    lo, hi = t // 2, t  # d(lo) > eps >= d(hi)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if dist(np.linalg.matrix_power(P, mid)) <= eps:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+# --------------------------------------------------------------------------- the source
+
+
+@dataclass(frozen=True, eq=False)
+class MarkovSource:
+    """A finite Markov chain ``(P, mu0)`` observed by Alice.
+
+    Parameters
+    ----------
+    P : array_like, shape (n, n)
+        Row-stochastic transition matrix, ``P[i, j] = Pr(s(t+1) = j | s(t) = i)``.
+    mu0 : array_like, shape (n,), optional
+        Law of the state at time 0. Defaults to the stationary law (unique stationary
+        law required then), so an episode starts in steady state.
+
+    Raises
+    ------
+    ValueError
+        If ``P`` is not square, not finite, negative, or a row does not sum to 1 within
+        ``PROB_ATOL``; if ``mu0`` is not a distribution of the right length.
+
+    Examples
+    --------
+    >>> src = MarkovSource([[0.9, 0.1], [0.5, 0.5]])
+    >>> src.n_states, src.irreducible, src.period
+    (2, True, 1)
+    """
+
+    P: NDArray[np.float64]
+    mu0: NDArray[np.float64] = field(default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        P = as_stochastic_matrix(self.P, "P")
+        object.__setattr__(self, "P", P)
+        if self.mu0 is None:
+            mu0 = stationary_distribution(P).copy()
+            mu0.setflags(write=False)
+        else:
+            mu0 = as_distribution(self.mu0, P.shape[0], "mu0")
+        object.__setattr__(self, "mu0", mu0)
+
+    @property
+    def n_states(self) -> int:
+        return int(self.P.shape[0])
+
+    @cached_property
+    def stationary(self) -> NDArray[np.float64]:
+        """Stationary law ``mu`` (the long-run law from ``mu0`` if not unique)."""
+        mu = stationary_distribution(self.P, self.mu0)
+        mu.setflags(write=False)
+        return mu
+
+    @cached_property
+    def stationary_entropy(self) -> float:
+        """``H(mu)`` in bits, the normaliser of the leakage (eq. leakage)."""
+        return float(entropy_bits(self.stationary))
+
+    @cached_property
+    def irreducible(self) -> bool:
+        return is_irreducible(self.P)
+
+    @cached_property
+    def period(self) -> int:
+        return period(self.P)
+
+    @property
+    def aperiodic(self) -> bool:
+        return self.period == 1
+
+    @cached_property
+    def recurrent_classes(self) -> list[list[int]]:
+        return recurrent_classes(self.P)
+
+    def mixing_time(self, eps: float = 0.25) -> float:
+        return mixing_time(self.P, eps)
+
+    def matrix_powers(self, t_max: int) -> NDArray[np.float64]:
+        """Stack ``[P^0, P^1, ..., P^t_max]``, shape ``(t_max + 1, n, n)``."""
+        t_max = check_int(t_max, "t_max", low=0)
+        out = np.empty((t_max + 1, self.n_states, self.n_states))
+        out[0] = np.eye(self.n_states)
+        for t in range(1, t_max + 1):
+            out[t] = out[t - 1] @ self.P
+        return out
+
+    def with_mu0(self, mu0: ArrayLike) -> MarkovSource:
+        return MarkovSource(self.P, mu0)
+
+    def summary(self, eps: float = 0.25) -> dict[str, object]:
+        """Plain-data summary used by the CLI (``goeformal chain``)."""
+        mt = self.mixing_time(eps)
+        return {
+            "n_states": self.n_states,
+            "stationary": self.stationary.tolist(),
+            "stationary_entropy": self.stationary_entropy,
+            "period": self.period,
+            "irreducible": self.irreducible,
+            "aperiodic": self.aperiodic,
+            "recurrent_classes": self.recurrent_classes,
+            "mixing_time": None if math.isinf(mt) else int(mt),
+            "mixing_eps": eps,
+        }
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> MarkovSource:
+        """Load a chain from JSON (``{"P": [[...]], "mu0": [...]}`` or a bare list of rows)
+        or from a ``.npy`` matrix."""
+        path = Path(path)
+        if not path.is_file():
+            raise ValueError(f"chain file {str(path)!r} does not exist")
+        if path.suffix == ".npy":
+            return cls(np.load(path, allow_pickle=False))
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"chain file {str(path)!r} is not valid JSON: {exc}") from None
+        if isinstance(data, dict):
+            if "P" not in data:
+                raise ValueError(f"chain file {str(path)!r} must have a key 'P'")
+            return cls(data["P"], data.get("mu0"))
+        return cls(data)
+
+
+# --------------------------------------------------------------------------- paper chain
+
+ThetaReading = Literal["printed", "inverse"]
+RowsMode = Literal["normalised", "as-printed"]
+
+
+def paper_g(n_states: int, theta: float, theta_reading: ThetaReading = "printed") -> np.ndarray:
+    """``g(i, theta) = |2i - |S||^theta |S|^-theta`` (eq. transition_std) for paper states
+    ``i = 1..|S|``, returned in 0-based order.
+
+    ``theta_reading="inverse"`` uses the exponent ``1/theta`` instead: then ``theta -> inf``
+    makes transitions deterministic (see erratum 9 in ``docs/errata.md``).
+    """
+    n_states = check_int(n_states, "n_states", low=1)
+    theta = check_real(theta, "theta", low=0.0, low_open=True)
+    if theta_reading not in ("printed", "inverse"):
+        raise ValueError(f"theta_reading must be 'printed' or 'inverse', got {theta_reading!r}")
+    expo = theta if theta_reading == "printed" else 1.0 / theta
+    i = np.arange(1, n_states + 1)
+    return (np.abs(2 * i - n_states) / n_states) ** expo
+
+
+def paper_chain(
+    n_states: int = 30,
+    theta: float = 1.0,
+    *,
+    rows: RowsMode = "normalised",
+    theta_reading: ThetaReading = "printed",
+    mu0: ArrayLike | None = None,
+) -> MarkovSource:
+    """The chain of eq. (transition_prob) of the paper.
+
+    Paper state ``i`` (1-based) moves to ``i (+) 1`` with probability ``(1 + 2g)/3`` and to
+    each of ``i (+) 3``, ``i (-) 2`` with ``(1 - g)/3``; in the "reversed" states
+    ``i mod 4 = 2`` the printed weights are ``(2 - 2g)/3`` and ``(2 + g)/3``, which sum to 2.
+    ``(+)``/``(-)`` wrap around ``1..|S|``; where two targets coincide (small ``|S|``) their
+    probabilities add.
+
+    Parameters
+    ----------
+    n_states : int
+        ``|S|`` (the paper uses 30).
+    theta : float
+        Density decay ``theta > 0``.
+    rows : {"normalised", "as-printed"}
+        ``"normalised"`` (default) divides the reversed rows by 2; ``"as-printed"`` keeps
+        them and therefore raises the row-stochastic validation error (erratum 1).
+    theta_reading : {"printed", "inverse"}
+        Exponent ``theta`` as printed, or ``1/theta`` (erratum 9).
+    mu0 : array_like, optional
+        Initial law; defaults to the stationary law.
+
+    Examples
+    --------
+    >>> src = paper_chain(30, 32)
+    >>> src.n_states
+    30
+    >>> paper_chain(30, 2, rows="as-printed")
+    Traceback (most recent call last):
+    ...
+    ValueError: P must be row-stochastic; row 1 sums to 2.0 (8 row(s) off by more than 1e-09)
+    """
+    if rows not in ("normalised", "as-printed"):
+        raise ValueError(f"rows must be 'normalised' or 'as-printed', got {rows!r}")
+    g = paper_g(n_states, theta, theta_reading)
+    n = n_states
+    P = np.zeros((n, n))
+    for k in range(n):
+        i = k + 1  # the paper's number of state k
+        if i % 4 != 2:
+            w_next, w_side = (1 + 2 * g[k]) / 3, (1 - g[k]) / 3
+        else:
+            w_next, w_side = (2 - 2 * g[k]) / 3, (2 + g[k]) / 3
+            if rows == "normalised":
+                w_next, w_side = w_next / 2, w_side / 2
+        P[k, (k + 1) % n] += w_next
+        P[k, (k + 3) % n] += w_side
+        P[k, (k - 2) % n] += w_side
+    return MarkovSource(P, mu0)
+
+
+# --------------------------------------------------------------------------- random chains
+
+
+def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if seed is None:
+        raise ValueError("seed must be an int or a numpy.random.Generator (no hidden global RNG)")
+    return np.random.default_rng(seed)
+
+
+def random_ergodic(
+    n: int, seed: int | np.random.Generator, *, density: float = 0.6
+) -> NDArray[np.float64]:
+    """Random irreducible aperiodic stochastic matrix with some zero entries.
+
+    A Hamiltonian cycle plus one self-loop guarantees irreducibility and aperiodicity;
+    other entries are kept with probability ``density``.
+    """
+    n = check_int(n, "n", low=1)
+    rng = _rng(seed)
+    mask = rng.random((n, n)) < density
+    perm = rng.permutation(n)
+    mask[perm, np.roll(perm, -1)] = True
+    mask[perm[0], perm[0]] = True
+    W = np.where(mask, rng.random((n, n)) + 0.05, 0.0)
+    return W / W.sum(axis=1, keepdims=True)
+
+
+def random_periodic(
+    n: int, d: int, seed: int | np.random.Generator
+) -> NDArray[np.float64]:
+    """Random irreducible chain of period exactly ``d`` (``d`` divides into cyclic classes)."""
+    n = check_int(n, "n", low=1)
+    d = check_int(d, "d", low=1, high=n)
+    rng = _rng(seed)
+    labels = np.concatenate([np.arange(d), rng.integers(0, d, size=n - d)])
+    rng.shuffle(labels)
+    P = np.zeros((n, n))
+    for i in range(n):
+        targets = np.flatnonzero(labels == (labels[i] + 1) % d)
+        P[i, targets] = rng.random(targets.size) + 0.05
+    P /= P.sum(axis=1, keepdims=True)
+    return P
+
+
+def random_reducible(n: int, seed: int | np.random.Generator) -> NDArray[np.float64]:
+    """Random chain with at least two closed classes and (for ``n >= 3``) a transient state."""
+    n = check_int(n, "n", low=2)
+    rng = _rng(seed)
+    perm = rng.permutation(n)
+    n_a = max(1, (n - 1) // 2)
+    a, b, t = perm[:n_a], perm[n_a : n - 1 if n >= 3 else n], perm[n - 1 :] if n >= 3 else []
+    P = np.zeros((n, n))
+    for block in (a, b):
+        block = np.asarray(block)
+        sub = random_ergodic(block.size, rng)
+        P[np.ix_(block, block)] = sub
+    for i in t:
+        P[i] = rng.random(n) + 0.05
+        P[i] /= P[i].sum()
+    return P

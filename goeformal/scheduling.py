@@ -1,0 +1,472 @@
+"""Bob's pull scheduling (Sec. II of the paper): the (s, Δ) MDP, Modified Policy
+Iteration, exact evaluation, timing policies and periodic polling.
+
+Time conventions (``docs/model.md``): at step 0 Bob pulls and receives ``s(0) ~ mu0``.
+The MDP state is ``(s, Δ)``: ``s`` the last received state, ``Δ = 1..T_max`` the number
+of steps since it was received. Bob's belief is row ``s`` of ``P^Δ``.
+
+* no pull (``a = 0``, allowed for ``Δ < T_max``): expected reward ``max_j (P^Δ)[s, j]``
+  (his MAP estimate is right with that probability); next state ``(s, Δ + 1)``;
+* pull (``a = 1``, forced at ``Δ = T_max``): reward ``1 - β``; the state ``s'`` received
+  is distributed as row ``s`` of ``P^Δ`` and the next state is ``(s', 1)``.
+
+Ties in the greedy step are broken towards *not* pulling; ties in the MAP estimate towards
+the lowest state index.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from goeformal._validation import check_int, check_real
+from goeformal.chains import (
+    MarkovSource,
+    _absorption_probabilities,
+    _stationary_on_class,
+    entropy_bits,
+    recurrent_classes,
+)
+
+__all__ = [
+    "DEFAULT_GAMMA",
+    "DEFAULT_TOL",
+    "PolicyMetrics",
+    "ScheduleResult",
+    "SchedulingProblem",
+    "TimingPolicy",
+    "best_periodic",
+    "brute_force_timing",
+    "evaluate_timing",
+    "policy_iteration",
+    "policy_metrics",
+    "solve_mpi",
+]
+
+#: Default discount. The paper gives none; 0.99 makes the discounted criterion a close
+#: proxy of the long-run average reward the paper reports (horizon ~100 steps, much
+#: longer than T_max = 10 and the chain's mixing time). See docs/reproduction.md for
+#: the sensitivity of the results to this choice.
+DEFAULT_GAMMA = 0.99
+
+#: Default MPI tolerance ``eps``: stop when ``span(T V - V) < eps (1 - γ) / γ``, which
+#: guarantees the greedy policy is ``eps``-optimal (Puterman 1994, Thm 6.6.6).
+DEFAULT_TOL = 1e-10
+
+#: Absolute slack when comparing values that are equal in exact arithmetic (round-off of
+#: a few hundred floating-point operations on numbers of order 1 / (1 - γ)).
+VALUE_ATOL = 1e-9
+
+
+@dataclass(frozen=True)
+class TimingPolicy:
+    """Bob's timing policy ``σ(s)`` (eq. timing_policy): pull ``σ(s)`` steps after
+    receiving ``s``. Values are in ``1..t_max``.
+
+    Examples
+    --------
+    >>> TimingPolicy.periodic(3, n_states=4, t_max=5).sigma.tolist()
+    [3, 3, 3, 3]
+    """
+
+    sigma: NDArray[np.int64]
+    t_max: int
+
+    def __post_init__(self) -> None:
+        t_max = check_int(self.t_max, "t_max", low=1)
+        try:
+            raw = np.asarray(self.sigma)
+        except Exception as exc:  # pragma: no cover - numpy accepts nearly anything
+            raise ValueError(f"sigma must be a 1-D array of integers ({exc})") from None
+        if raw.ndim != 1 or raw.size == 0:
+            raise ValueError(f"sigma must be a non-empty 1-D array, got shape {raw.shape}")
+        if not np.issubdtype(raw.dtype, np.integer):
+            if not np.issubdtype(raw.dtype, np.floating) or not np.all(
+                np.isfinite(raw) & (raw == np.round(raw))
+            ):
+                raise ValueError("sigma must hold integers")
+        sig = raw.astype(np.int64)
+        if np.any((sig < 1) | (sig > t_max)):
+            bad = int(sig[(sig < 1) | (sig > t_max)][0])
+            raise ValueError(f"sigma values must lie in 1..t_max={t_max}, found {bad}")
+        sig.setflags(write=False)
+        object.__setattr__(self, "sigma", sig)
+        object.__setattr__(self, "t_max", t_max)
+
+    @classmethod
+    def periodic(cls, period: int, n_states: int, t_max: int) -> TimingPolicy:
+        """Periodic polling: ``σ(s) = period`` for every state."""
+        period = check_int(period, "period", low=1, high=t_max)
+        return cls(np.full(check_int(n_states, "n_states", low=1), period), t_max)
+
+    @property
+    def n_states(self) -> int:
+        return int(self.sigma.size)
+
+    @property
+    def is_periodic(self) -> bool:
+        return bool(np.all(self.sigma == self.sigma[0]))
+
+    def __hash__(self) -> int:
+        return hash((self.sigma.tobytes(), self.t_max))
+
+    def __eq__(self, other: object) -> bool:
+        return (
+            isinstance(other, TimingPolicy)
+            and self.t_max == other.t_max
+            and np.array_equal(self.sigma, other.sigma)
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class SchedulingProblem:
+    """Bob's scheduling MDP over ``(s, Δ)``.
+
+    Parameters
+    ----------
+    source : MarkovSource
+    beta : float
+        Cost of a pull, ``β >= 0`` (reward of a pull is ``1 - β``, eq. effective_reward).
+    gamma : float
+        Discount ``0 <= γ < 1``. Default :data:`DEFAULT_GAMMA`.
+    t_max : int
+        Largest inter-pull interval; a pull is forced at ``Δ = t_max``.
+    """
+
+    source: MarkovSource
+    beta: float
+    gamma: float = DEFAULT_GAMMA
+    t_max: int = 10
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.source, MarkovSource):
+            raise ValueError(f"source must be a MarkovSource, got {type(self.source).__name__}")
+        object.__setattr__(self, "beta", check_real(self.beta, "beta", low=0.0))
+        object.__setattr__(
+            self, "gamma", check_real(self.gamma, "gamma", low=0.0, high=1.0, high_open=True)
+        )
+        object.__setattr__(self, "t_max", check_int(self.t_max, "t_max", low=1))
+
+    @property
+    def n_states(self) -> int:
+        return self.source.n_states
+
+    @cached_property
+    def powers(self) -> NDArray[np.float64]:
+        """``[P^0, ..., P^t_max]``."""
+        return self.source.matrix_powers(self.t_max)
+
+    @cached_property
+    def map_reward(self) -> NDArray[np.float64]:
+        """``m[s, Δ-1] = max_j (P^Δ)[s, j]``: probability Bob's MAP estimate is right."""
+        return self.powers[1:].max(axis=2).T.copy()
+
+    @cached_property
+    def map_estimate(self) -> NDArray[np.int64]:
+        """``ŝ[s, Δ] = argmax_j (P^Δ)[s, j]`` for ``Δ = 0..t_max`` (lowest index on ties)."""
+        return self.powers.argmax(axis=2).T.copy()
+
+    # -- Bellman operator -------------------------------------------------------------
+    def q_values(self, V: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(Q_wait, Q_pull)``, each ``(n, t_max)``; ``Q_wait[:, -1] = -inf`` (forced pull)."""
+        g = self.gamma
+        # Q_pull(s, Δ) = 1 - β + γ sum_s' (P^Δ)[s, s'] V(s', 1)
+        q_pull = (1.0 - self.beta) + g * np.einsum("dij,j->id", self.powers[1:], V[:, 0])
+        q_wait = np.full_like(q_pull, -np.inf)
+        q_wait[:, :-1] = self.map_reward[:, :-1] + g * V[:, 1:]
+        return q_wait, q_pull
+
+    def bellman(self, V: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Optimal Bellman operator: ``(T V, greedy pull decisions)`` (ties: no pull)."""
+        q_wait, q_pull = self.q_values(V)
+        pull = q_pull > q_wait
+        return np.where(pull, q_pull, q_wait), pull
+
+    def apply_policy(self, V: NDArray[np.float64], pull: NDArray[np.bool_]) -> NDArray[np.float64]:
+        """``T_π V`` for the deterministic decision table ``pull``."""
+        q_wait, q_pull = self.q_values(V)
+        return np.where(pull, q_pull, q_wait)
+
+    def evaluate(self, pull: ArrayLike) -> NDArray[np.float64]:
+        """Exact value of a stationary decision table ``pull[s, Δ-1]`` (dense linear solve)."""
+        pull = np.asarray(pull, dtype=bool).copy()
+        n, T = self.n_states, self.t_max
+        if pull.shape != (n, T):
+            raise ValueError(f"pull must have shape ({n}, {T}), got {pull.shape}")
+        pull[:, -1] = True
+        N = n * T
+        A = np.eye(N)
+        r = np.empty(N)
+        g = self.gamma
+        for s in range(n):
+            for d in range(T):
+                i = s * T + d
+                if pull[s, d]:
+                    r[i] = 1.0 - self.beta
+                    A[i, np.arange(n) * T] -= g * self.powers[d + 1, s]
+                else:
+                    r[i] = self.map_reward[s, d]
+                    A[i, i + 1] -= g
+        return np.linalg.solve(A, r).reshape(n, T)
+
+    def bellman_residual(self, V: NDArray[np.float64]) -> float:
+        """``||T V - V||_inf``: the certificate that ``V`` solves the optimality equation."""
+        return float(np.abs(self.bellman(V)[0] - V).max())
+
+    def discounted_value(self, V: NDArray[np.float64]) -> float:
+        """Expected discounted reward from step 0 (a pull of ``s(0) ~ mu0``)."""
+        return float((1.0 - self.beta) + self.gamma * self.source.mu0 @ V[:, 0])
+
+
+def _sigma_from_pull(pull: NDArray[np.bool_], t_max: int) -> TimingPolicy:
+    p = pull.copy()
+    p[:, -1] = True
+    return TimingPolicy(p.argmax(axis=1) + 1, t_max)
+
+
+@dataclass(frozen=True)
+class ScheduleResult:
+    """Result of :func:`solve_mpi` / :func:`policy_iteration`, with its certificate."""
+
+    values: NDArray[np.float64]
+    pull: NDArray[np.bool_]
+    policy: TimingPolicy
+    iterations: int
+    bellman_residual: float
+    converged: bool
+    method: str
+    message: str = field(default="")
+
+    @property
+    def sigma(self) -> NDArray[np.int64]:
+        return self.policy.sigma
+
+
+def solve_mpi(
+    problem: SchedulingProblem,
+    *,
+    tol: float = DEFAULT_TOL,
+    m: int = 20,
+    max_iter: int = 100_000,
+) -> ScheduleResult:
+    """Modified Policy Iteration (Puterman 1994 Sec. 6.5; Talli et al. 2024, Alg. 1).
+
+    Each iteration makes the greedy policy for the current ``V``, then applies that
+    policy's Bellman operator ``m`` times (partial evaluation). Starting from
+    ``V0 = min reward / (1 - γ)`` (a lower bound), the iterates increase monotonically
+    to ``V*``.
+
+    Stopping rule: stop as soon as ``span(T V - V) < tol (1 - γ) / γ``; the greedy policy
+    is then ``tol``-optimal. The returned ``bellman_residual = ||T V - V||_inf``.
+
+    Parameters
+    ----------
+    problem : SchedulingProblem
+    tol : float
+        Optimality tolerance ``eps > 0``.
+    m : int
+        Partial-evaluation sweeps per iteration (``m = 0`` is value iteration).
+    max_iter : int
+        Iteration cap; ``converged=False`` if reached.
+
+    Examples
+    --------
+    >>> from goeformal.chains import paper_chain
+    >>> res = solve_mpi(SchedulingProblem(paper_chain(30, 32), beta=1.0))
+    >>> res.converged, res.bellman_residual < 1e-8
+    (True, True)
+    """
+    tol = check_real(tol, "tol", low=0.0, low_open=True)
+    m = check_int(m, "m", low=0)
+    max_iter = check_int(max_iter, "max_iter", low=1)
+    n, T = problem.n_states, problem.t_max
+    g = problem.gamma
+    r_min = min(1.0 - problem.beta, float(problem.map_reward.min()))
+    V = np.full((n, T), r_min / (1.0 - g) if g < 1 else r_min)
+    threshold = tol * (1.0 - g) / g if g > 0 else tol
+    converged = False
+    it = 0
+    for it in range(1, max_iter + 1):
+        U, pull = problem.bellman(V)
+        diff = U - V
+        span = float(diff.max() - diff.min())
+        V = U
+        if span < threshold:
+            converged = True
+            break
+        for _ in range(m):
+            V = problem.apply_policy(V, pull)
+    _, pull = problem.bellman(V)
+    res = problem.bellman_residual(V)
+    return ScheduleResult(
+        values=V,
+        pull=pull,
+        policy=_sigma_from_pull(pull, T),
+        iterations=it,
+        bellman_residual=res,
+        converged=converged,
+        method="mpi",
+        message="span stopping rule met" if converged else "max_iter reached",
+    )
+
+
+def policy_iteration(problem: SchedulingProblem, *, max_iter: int = 1000) -> ScheduleResult:
+    """Howard's policy iteration with exact (linear-solve) evaluation: the reference
+    against which :func:`solve_mpi` is tested. Ties keep the current action."""
+    n, T = problem.n_states, problem.t_max
+    pull = np.zeros((n, T), dtype=bool)
+    pull[:, -1] = True
+    for it in range(1, max_iter + 1):
+        V = problem.evaluate(pull)
+        q_wait, q_pull = problem.q_values(V)
+        new = np.where(np.abs(q_pull - q_wait) <= VALUE_ATOL, pull, q_pull > q_wait)
+        new[:, -1] = True
+        if np.array_equal(new, pull):
+            return ScheduleResult(
+                V, pull, _sigma_from_pull(pull, T), it, problem.bellman_residual(V), True, "pi"
+            )
+        pull = new
+    return ScheduleResult(
+        V, pull, _sigma_from_pull(pull, T), it, problem.bellman_residual(V), False, "pi",
+        "max_iter reached",
+    )
+
+
+def evaluate_timing(problem: SchedulingProblem, policy: TimingPolicy) -> NDArray[np.float64]:
+    """Exact discounted value ``W(s) = V(s, 1)`` of a timing policy (semi-Markov solve).
+
+    ``W(s) = sum_{Δ<σ} γ^(Δ-1) m(s, Δ) + γ^(σ-1) (1 - β) + γ^σ sum_s' (P^σ)[s, s'] W(s')``.
+    """
+    _check_policy(problem, policy)
+    n, g = problem.n_states, problem.gamma
+    sig = policy.sigma
+    r = np.empty(n)
+    A = np.eye(n)
+    for s in range(n):
+        k = int(sig[s])
+        disc = g ** np.arange(k - 1)
+        r[s] = disc @ problem.map_reward[s, : k - 1] + g ** (k - 1) * (1.0 - problem.beta)
+        A[s] -= g**k * problem.powers[k, s]
+    return np.linalg.solve(A, r)
+
+
+def _check_policy(problem: SchedulingProblem, policy: TimingPolicy) -> None:
+    if not isinstance(policy, TimingPolicy):
+        raise ValueError(f"policy must be a TimingPolicy, got {type(policy).__name__}")
+    if policy.n_states != problem.n_states:
+        raise ValueError(
+            f"policy has {policy.n_states} states but the chain has {problem.n_states}"
+        )
+    if policy.t_max > problem.t_max or policy.sigma.max() > problem.t_max:
+        raise ValueError(f"policy values must lie in 1..t_max={problem.t_max}")
+
+
+def brute_force_timing(problem: SchedulingProblem, *, limit: int = 200_000) -> TimingPolicy:
+    """Exhaustive search over all ``t_max^|S|`` timing policies (tiny instances only):
+    the policy whose exact value ``W`` is largest in every state (an optimal stationary
+    policy exists, so it dominates; ties go to the lexicographically first)."""
+    n, T = problem.n_states, problem.t_max
+    count = T**n
+    if count > limit:
+        raise ValueError(
+            f"brute force needs t_max^n_states = {T}^{n} = {count} evaluations "
+            f"> limit={limit}; lower n_states or t_max"
+        )
+    best, best_w = None, None
+    for sig in itertools.product(range(1, T + 1), repeat=n):
+        pol = TimingPolicy(np.array(sig), T)
+        w = evaluate_timing(problem, pol)
+        if best_w is None or w.sum() > best_w.sum() + VALUE_ATOL:
+            best, best_w = pol, w
+    assert best is not None
+    return best
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def _long_run_ratio(
+    Q: NDArray[np.float64], start: NDArray[np.float64], num: NDArray[np.float64],
+    den: NDArray[np.float64],
+) -> float:
+    """Expected long-run ratio of renewal sums ``num/den`` of the chain ``Q`` from ``start``:
+    ``sum_c Pr(absorbed in c) (pi_c . num) / (pi_c . den)`` (renewal-reward theorem per
+    recurrent class)."""
+    classes = recurrent_classes(Q)
+    absorb = start @ _absorption_probabilities(Q, classes)
+    out = 0.0
+    for w, cls in zip(absorb, classes, strict=True):
+        if w > 0:
+            pi = _stationary_on_class(Q, cls)
+            out += w * float(pi @ num[cls]) / float(pi @ den[cls])
+    return out
+
+
+def _epoch_law(Q: NDArray[np.float64], start: NDArray[np.float64]) -> NDArray[np.float64]:
+    classes = recurrent_classes(Q)
+    absorb = start @ _absorption_probabilities(Q, classes)
+    nu = np.zeros(Q.shape[0])
+    for w, cls in zip(absorb, classes, strict=True):
+        nu[cls] += w * _stationary_on_class(Q, cls)
+    return nu
+
+
+@dataclass(frozen=True)
+class PolicyMetrics:
+    """Exact long-run figures of a timing policy (no simulation).
+
+    ``epoch_law`` is the long-run law of the received state at pull epochs;
+    ``entropy_tau`` is ``H(τ)`` of the interval law under it (Fig. 2a);
+    ``transmission_rate`` the long-run pulls per step (Fig. 2b).
+    """
+
+    induced_chain: NDArray[np.float64]
+    epoch_law: NDArray[np.float64]
+    tau_law: NDArray[np.float64]
+    entropy_tau: float
+    transmission_rate: float
+    average_reward: float
+    bob_accuracy: float
+    discounted_value: float
+
+
+def policy_metrics(problem: SchedulingProblem, policy: TimingPolicy) -> PolicyMetrics:
+    """Exact metrics of ``policy`` on ``problem`` (renewal-reward over pull epochs)."""
+    _check_policy(problem, policy)
+    sig = policy.sigma
+    n = problem.n_states
+    Q = problem.powers[sig, np.arange(n)]  # Q[s] = row s of P^σ(s)
+    start = np.asarray(problem.source.mu0)
+    nu = _epoch_law(Q, start)
+    tau_law = np.bincount(sig - 1, weights=nu, minlength=problem.t_max)
+    cum = np.concatenate([np.zeros((n, 1)), np.cumsum(problem.map_reward, axis=1)], axis=1)
+    wait_sum = cum[np.arange(n), sig - 1]  # sum_{Δ<σ} m(s, Δ)
+    den = sig.astype(float)
+    W = evaluate_timing(problem, policy)
+    return PolicyMetrics(
+        induced_chain=Q,
+        epoch_law=nu,
+        tau_law=tau_law,
+        entropy_tau=float(entropy_bits(tau_law)),
+        transmission_rate=_long_run_ratio(Q, start, np.ones(n), den),
+        average_reward=_long_run_ratio(Q, start, wait_sum + (1.0 - problem.beta), den),
+        bob_accuracy=_long_run_ratio(Q, start, wait_sum + 1.0, den),
+        discounted_value=float((1.0 - problem.beta) + problem.gamma * start @ W),
+    )
+
+
+def best_periodic(problem: SchedulingProblem) -> tuple[TimingPolicy, PolicyMetrics]:
+    """Periodic polling with the period ``T in 1..t_max`` that maximises the exact
+    long-run average reward (ties to the shorter period)."""
+    best: tuple[TimingPolicy, PolicyMetrics] | None = None
+    for T in range(1, problem.t_max + 1):
+        pol = TimingPolicy.periodic(T, problem.n_states, problem.t_max)
+        met = policy_metrics(problem, pol)
+        if best is None or met.average_reward > best[1].average_reward + VALUE_ATOL:
+            best = (pol, met)
+    assert best is not None
+    return best
