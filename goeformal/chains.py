@@ -34,6 +34,7 @@ __all__ = [
     "random_periodic",
     "random_reducible",
     "recurrent_classes",
+    "sample_path",
     "stationary_distribution",
 ]
 
@@ -407,6 +408,28 @@ def paper_chain(
         P[k, (k + 3) % n] += w_side
         P[k, (k - 2) % n] += w_side
     return MarkovSource(P, mu0)
+
+
+# --------------------------------------------------------------------------- sampling
+
+
+def sample_path(
+    source: MarkovSource, n_steps: int, rng: np.random.Generator
+) -> NDArray[np.int64]:
+    """Sample ``s(0), ..., s(n_steps - 1)`` with ``s(0) ~ mu0`` using ``rng`` only."""
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError("rng must be a numpy.random.Generator")
+    n_steps = check_int(n_steps, "n_steps", low=1)
+    cum = np.cumsum(source.P, axis=1)
+    cum[:, -1] = 1.0
+    u = rng.random(n_steps)
+    out = np.empty(n_steps, dtype=np.int64)
+    cum0 = np.cumsum(source.mu0)
+    cum0[-1] = 1.0
+    out[0] = int(np.searchsorted(cum0, u[0], side="right"))
+    for t in range(1, n_steps):
+        out[t] = int(np.searchsorted(cum[out[t - 1]], u[t], side="right"))
+    return out
 
 
 # --------------------------------------------------------------------------- random chains

@@ -470,3 +470,19 @@ def best_periodic(problem: SchedulingProblem) -> tuple[TimingPolicy, PolicyMetri
             best = (pol, met)
     assert best is not None
     return best
+
+
+def pull_pattern(states: ArrayLike, policy: TimingPolicy) -> NDArray[np.bool_]:
+    """Pulls made by a Bob following ``policy`` on the state path ``states``: a pull at
+    step 0, then ``σ(s)`` steps after each received ``s``."""
+    x = np.asarray(states, dtype=np.int64)
+    if x.ndim != 1 or x.size == 0:
+        raise ValueError("states must be a non-empty 1-D array of state indices")
+    if x.min() < 0 or x.max() >= policy.n_states:
+        raise ValueError(f"states must lie in 0..{policy.n_states - 1}")
+    pulls = np.zeros(x.size, dtype=bool)
+    t = 0
+    while t < x.size:
+        pulls[t] = True
+        t += int(policy.sigma[x[t]])
+    return pulls
