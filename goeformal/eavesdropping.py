@@ -319,24 +319,53 @@ class EveTracker:
         self.n = 0
         self._loglik_epochs = 0.0
         self.blind_steps: list[int] = []
-        mode_map, tau_table = self._new_dynamics(0)
-        f = np.zeros((self.n_modes, self._S))
-        np.add.at(f, (mode_map[0], np.arange(self._S)), model.source.mu0)
-        self._epochs: deque[_Epoch] = deque([_Epoch(0, f, tau_table, mode_map)])
+        joint = np.zeros((self.n_modes, self._S))
+        joint[0] = model.source.mu0
+        self._epochs: deque[_Epoch] = deque()
+        self._install_epoch(0, joint)
 
     # -- dynamics ---------------------------------------------------------------------
-    def _new_dynamics(self, t: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    def _install_epoch(self, t: int, joint: NDArray[np.float64]) -> None:
+        """Append the epoch of a pull at ``t``; ``joint[ξ_prev, s]`` is the normalised law of
+        (previous mode, received state). The dynamics callback sees the tracker with a
+        provisional last epoch (all mass in mode 0, intervals ``σ``), whose marginal over
+        states is already exact, and returns the epoch's mode map and intervals."""
         M, S = self.n_modes, self._S
+        mode_map = np.zeros((M, S), dtype=np.int64)
+        tau_table = np.tile(self.model.policy.sigma, (M, 1))
+        f = np.zeros((M, S))
+        f[0] = joint.sum(axis=0)
+        self._epochs.append(_Epoch(t, f, tau_table, mode_map))
         if self._dynamics is None:
-            return np.zeros((M, S), dtype=np.int64), np.tile(self.model.policy.sigma, (M, 1))
+            return
         mode_map, tau_table = self._dynamics(self, t)
         mode_map = np.asarray(mode_map, dtype=np.int64)
         tau_table = np.asarray(tau_table, dtype=np.int64)
         if mode_map.shape != (M, S) or tau_table.shape != (M, S):
             raise ValueError(f"dynamics must return two arrays of shape ({M}, {S})")
+        if mode_map.min() < 0 or mode_map.max() >= M:
+            raise ValueError(f"dynamics: modes must lie in 0..{M - 1}")
         if tau_table.min() < 1 or tau_table.max() > self.model.t_max:
             raise ValueError(f"dynamics: intervals must lie in 1..{self.model.t_max}")
-        return mode_map, tau_table
+        f = np.zeros((M, S))
+        for xi_prev in range(M):
+            np.add.at(f, (mode_map[xi_prev], np.arange(S)), joint[xi_prev])
+        self._epochs[-1] = _Epoch(t, f, tau_table, mode_map)
+
+    def clone(self, *, tau_table: ArrayLike | None = None) -> EveTracker:
+        """An independent copy without dynamics (for Bob's "what if" predictions), with the
+        last epoch's intervals optionally replaced by ``tau_table`` (``(M, S)``)."""
+        new = object.__new__(EveTracker)
+        new.__dict__.update(self.__dict__)
+        new._dynamics = None
+        new.blind_steps = list(self.blind_steps)
+        new._epochs = deque(
+            _Epoch(e.t, e.f, e.tau_table, e.mode_map, e.blind, e.tau_next) for e in self._epochs
+        )
+        if tau_table is not None:
+            tt = np.broadcast_to(np.asarray(tau_table, dtype=np.int64), new._epochs[-1].f.shape)
+            new._epochs[-1].tau_table = tt
+        return new
 
     @property
     def loglik(self) -> float:
@@ -355,6 +384,11 @@ class EveTracker:
     def epoch_filter(self) -> NDArray[np.float64]:
         """Marginal ``f_K`` over states of the last epoch's filter (read-only copy)."""
         return self._epochs[-1].f.sum(axis=0)
+
+    @property
+    def last_mode_map(self) -> NDArray[np.int64]:
+        """Mode map ``[ξ_prev, s] -> ξ`` of the last epoch (from the dynamics)."""
+        return self._epochs[-1].mode_map.copy()
 
     @property
     def epoch_joint(self) -> NDArray[np.float64]:
@@ -393,11 +427,7 @@ class EveTracker:
         self._loglik_epochs += math.log(z) if not last.blind else 0.0
         last.tau_next = u
         joint = (e / z) @ self._P[u]  # (M_prev, S): prev mode x new state
-        mode_map, tau_table = self._new_dynamics(self.n)
-        f = np.zeros((self.n_modes, self._S))
-        for xi_prev in range(joint.shape[0]):
-            np.add.at(f, (mode_map[xi_prev], np.arange(self._S)), joint[xi_prev])
-        self._epochs.append(_Epoch(self.n, f / f.sum(), tau_table, mode_map))
+        self._install_epoch(self.n, joint)
         self._prune()
 
     def _prune(self) -> None:

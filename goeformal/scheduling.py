@@ -258,7 +258,8 @@ def solve_mpi(
     Each iteration makes the greedy policy for the current ``V``, then applies that
     policy's Bellman operator ``m`` times (partial evaluation). Starting from
     ``V0 = min reward / (1 - γ)`` (a lower bound), the iterates increase monotonically
-    to ``V*``.
+    to ``V*``. On convergence the returned values are shifted to the midpoint of the
+    MacQueen bounds, so ``||V - V*|| < tol / 2``.
 
     Stopping rule: stop as soon as ``span(T V - V) < tol (1 - γ) / γ``; the greedy policy
     is then ``tol``-optimal. The returned ``bellman_residual = ||T V - V||_inf``.
@@ -296,6 +297,12 @@ def solve_mpi(
         span = float(diff.max() - diff.min())
         V = U
         if span < threshold:
+            # The span rule certifies the greedy policy but leaves V off V* by a near
+            # constant; shift to the midpoint of the MacQueen bounds
+            # V* in [U + g/(1-g) min(diff), U + g/(1-g) max(diff)] (Puterman Thm 6.6.3), so
+            # ||V - V*|| < tol / 2 and ||T V - V|| < (1 + g) tol / 2. Greedy is unchanged.
+            if g > 0:
+                V = U + g / (1.0 - g) * 0.5 * (float(diff.max()) + float(diff.min()))
             converged = True
             break
         for _ in range(m):

@@ -1,0 +1,401 @@
+"""Episodes, metrics, sweeps and the paper's experiments (Sec. IV, Figs. 2–7).
+
+Every function is deterministic given its ``seed``: episode ``e`` of configuration
+``c`` draws from ``numpy.random.default_rng([seed, c, e])``, so results do not depend
+on the backend or on the number of workers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from goeformal._validation import check_int, check_real
+from goeformal.chains import MarkovSource, ThetaReading, paper_chain, sample_path
+from goeformal.countermeasures import ADE, EveKind, make_eve_tracker
+from goeformal.eavesdropping import Method, leakage_from_beliefs
+from goeformal.scheduling import (
+    DEFAULT_GAMMA,
+    SchedulingProblem,
+    TimingPolicy,
+    best_periodic,
+    policy_metrics,
+    solve_mpi,
+)
+
+__all__ = [
+    "BETAS",
+    "THETAS",
+    "Config",
+    "EpisodeResult",
+    "Setting",
+    "fig7_table",
+    "figure2_table",
+    "figure3_table",
+    "grid_table",
+    "run_episodes",
+    "simulate",
+]
+
+Backend = Literal["local", "dask"]
+PolicyKind = Literal["pp", "mpi", "ade"]
+
+#: The paper's grid (Sec. IV): log2 θ in 0..7, β in 0.2..2.0.
+THETAS: tuple[float, ...] = tuple(float(2**k) for k in range(8))
+BETAS: tuple[float, ...] = tuple(round(0.2 * k, 1) for k in range(1, 11))
+
+
+# --------------------------------------------------------------------------- simulation
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """Per-step records of one episode and its summary metrics.
+
+    ``eve_guess[n]`` is Eve's MAP guess of ``s(n)`` from the pulls up to ``n + D``
+    (``-1`` for the last ``D`` steps); ``mode[n]`` is ADE's mode in force at ``n``
+    (0 goal-oriented, 1 periodic; all 0 for a fixed policy).
+    """
+
+    states: NDArray[np.int64]
+    estimates: NDArray[np.int64]
+    pulls: NDArray[np.bool_]
+    rewards: NDArray[np.float64]
+    leakage: NDArray[np.float64]
+    eve_guess: NDArray[np.int64]
+    mode: NDArray[np.int64]
+    D: int
+
+    def summary(self, l_max: float | None = None) -> dict[str, float]:
+        """Mean reward, η_B, η_E, mean/max leakage, transmission rate (and, given
+        ``l_max``, the fraction of steps with leakage above it)."""
+        judged = self.eve_guess >= 0
+        out = {
+            "mean_reward": float(self.rewards.mean()),
+            "bob_accuracy": float(np.mean(self.estimates == self.states)),
+            "eve_accuracy": (
+                float(np.mean(self.eve_guess[judged] == self.states[judged]))
+                if judged.any()
+                else math.nan
+            ),
+            "mean_leakage": float(self.leakage.mean()),
+            "max_leakage": float(self.leakage.max()),
+            "transmission_rate": float(self.pulls.mean()),
+            "periodic_fraction": float(self.mode.mean()),
+        }
+        if l_max is not None:
+            out["above_lmax_fraction"] = float(np.mean(self.leakage > l_max + 1e-12))
+        return out
+
+
+def simulate(
+    source: MarkovSource,
+    bob: TimingPolicy | ADE,
+    n_steps: int,
+    rng: np.random.Generator,
+    *,
+    beta: float,
+    D: int,
+    method: Method = "exact",
+) -> EpisodeResult:
+    """Simulate one episode of ``n_steps`` steps (step 0 is a pull of ``s(0) ~ mu0``).
+
+    Bob follows ``bob`` (a timing policy, e.g. MPI's or PP's, or ADE); Eve smooths the
+    pull pattern exactly with the model matching ``bob`` (for ADE, ``bob.eve``) and her
+    leakage ``L_E(n; D)`` is recorded at every step.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError("rng must be a numpy.random.Generator")
+    n_steps = check_int(n_steps, "n_steps", low=1)
+    beta = check_real(beta, "beta", low=0.0)
+    D = check_int(D, "D", low=0)
+    if isinstance(bob, ADE) and bob.D != D:
+        raise ValueError(f"D must equal the ADE's own D={bob.D}, got {D}")
+    pol = bob.policy if isinstance(bob, ADE) else bob
+    if pol.n_states != source.n_states:
+        raise ValueError("bob's policy and source have different numbers of states")
+    t_max = pol.t_max
+    est_table = source.matrix_powers(t_max).argmax(axis=2).T  # [s, Δ]
+    x = sample_path(source, n_steps, rng)
+    tracker = make_eve_tracker(source, bob, D, method=method)
+    H = source.stationary_entropy
+    est = np.empty(n_steps, dtype=np.int64)
+    pulls = np.zeros(n_steps, dtype=bool)
+    rew = np.empty(n_steps)
+    leak = np.empty(n_steps)
+    guess = np.full(n_steps, -1, dtype=np.int64)
+    mode = np.zeros(n_steps, dtype=np.int64)
+    xi = 0
+    next_pull = 0
+    last_s = -1
+    last_t = 0
+    for n in range(n_steps):
+        is_pull = n == next_pull
+        if n > 0:
+            tracker.observe(is_pull)
+        if is_pull:
+            s = int(x[n])
+            last_s, last_t = s, n
+            est[n] = s
+            rew[n] = 1.0 - beta
+            pulls[n] = True
+            if isinstance(bob, ADE):
+                mm = bob.mode_map(tracker) if bob.eve == "naive" else tracker.last_mode_map
+                xi = int(mm[xi, s])
+                tau = int(bob.tables()[xi, s])
+            else:
+                tau = int(bob.sigma[s])
+            next_pull = n + tau
+        else:
+            est[n] = est_table[last_s, n - last_t]
+            rew[n] = float(est[n] == x[n])
+        mode[n] = xi
+        bel = tracker.beliefs()
+        leak[n] = leakage_from_beliefs(bel, H)
+        if n >= D:
+            guess[n - D] = int(np.argmax(bel[D]))
+    return EpisodeResult(x, est, pulls, rew, leak, guess, mode, D)
+
+
+# --------------------------------------------------------------------------- configurations
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One point of the paper's experiment space (Sec. IV)."""
+
+    theta: float = 32.0
+    beta: float = 1.0
+    D: int = 5
+    n_states: int = 30
+    t_max: int = 10
+    gamma: float = DEFAULT_GAMMA
+    theta_reading: ThetaReading = "inverse"
+    l_min: float = 0.4
+    l_max: float = 0.6
+    eve: EveKind = "naive"
+    method: Method = "exact"
+
+
+@dataclass(frozen=True)
+class Config:
+    """A setting, a policy kind and an episode length."""
+
+    setting: Setting
+    policy: PolicyKind
+    n_steps: int = 200
+
+
+@lru_cache(maxsize=256)
+def _build(setting: Setting) -> tuple[MarkovSource, TimingPolicy, TimingPolicy]:
+    # Pure function of a frozen setting; the cache only saves re-solving the MDP for
+    # every episode of the same configuration.
+    src = paper_chain(setting.n_states, setting.theta, theta_reading=setting.theta_reading)
+    prob = SchedulingProblem(src, setting.beta, setting.gamma, setting.t_max)
+    mpi = solve_mpi(prob).policy
+    pp, _ = best_periodic(prob)
+    return src, mpi, pp
+
+
+def bob_for(config: Config) -> tuple[MarkovSource, TimingPolicy | ADE]:
+    """The source and Bob's strategy of a configuration."""
+    st = config.setting
+    src, mpi, pp = _build(st)
+    if config.policy == "mpi":
+        return src, mpi
+    if config.policy == "pp":
+        return src, pp
+    if config.policy == "ade":
+        return src, ADE(mpi, int(pp.sigma[0]), st.l_min, st.l_max, st.D, st.eve, st.method)
+    raise ValueError(f"policy must be 'pp', 'mpi' or 'ade', got {config.policy!r}")
+
+
+def _episode_task(args: tuple[Config, int, int, int]) -> dict[str, float]:
+    config, seed, c, e = args
+    src, bob = bob_for(config)
+    rng = np.random.default_rng([seed, c, e])
+    st = config.setting
+    res = simulate(src, bob, config.n_steps, rng, beta=st.beta, D=st.D, method=st.method)
+    return res.summary(st.l_max)
+
+
+def run_episodes(
+    configs: Sequence[Config],
+    n_episodes: int,
+    seed: int,
+    *,
+    jobs: int = 1,
+    backend: Backend = "local",
+    scheduler: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> list[list[dict[str, float]]]:
+    """Run ``n_episodes`` episodes of every configuration; ``out[c][e]`` is the summary
+    of episode ``e`` of ``configs[c]``. Identical for any ``jobs`` and backend."""
+    n_episodes = check_int(n_episodes, "n_episodes", low=1)
+    jobs = check_int(jobs, "jobs", low=1)
+    seed = check_int(seed, "seed", low=0)
+    tasks = [(cfg, seed, c, e) for c, cfg in enumerate(configs) for e in range(n_episodes)]
+    flat: list[dict[str, float]] = []
+    if backend == "dask":
+        flat = _run_dask(tasks, scheduler)
+        if progress:
+            progress(len(tasks))
+    elif backend == "local":
+        if jobs == 1:
+            for t in tasks:
+                flat.append(_episode_task(t))
+                if progress:
+                    progress(1)
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                for r in pool.map(_episode_task, tasks, chunksize=max(1, len(tasks) // (8 * jobs))):
+                    flat.append(r)
+                    if progress:
+                        progress(1)
+    else:
+        raise ValueError(f"backend must be 'local' or 'dask', got {backend!r}")
+    return [flat[c * n_episodes : (c + 1) * n_episodes] for c in range(len(configs))]
+
+
+def _run_dask(tasks: list[tuple[Config, int, int, int]], scheduler: str | None) -> list[dict]:
+    try:
+        from distributed import Client
+    except ImportError as exc:  # pragma: no cover - depends on the parallel extra
+        raise ValueError("backend='dask' needs the 'parallel' extra (dask[distributed])") from exc
+    if not scheduler:
+        raise ValueError("scheduler: backend='dask' needs a scheduler address")
+    with Client(scheduler) as client:
+        futures = client.map(_episode_task, tasks, pure=False)
+        return client.gather(futures)
+
+
+# --------------------------------------------------------------------------- tables
+
+
+def _agg(rows: Iterable[dict[str, float]], key: str) -> tuple[float, float]:
+    vals = np.array([r[key] for r in rows], dtype=float)
+    return float(vals.mean()), float(vals.std(ddof=0))
+
+
+def figure2_table(
+    thetas: Sequence[float] = THETAS,
+    betas: Sequence[float] = BETAS,
+    base: Setting = Setting(),
+) -> list[dict[str, float]]:
+    """Fig. 2: ``H(τ)`` and transmission probability of the MPI schedule over the grid
+    (exact, from the induced chain of received states), with the MPI and best-PP
+    long-run rewards."""
+    rows = []
+    for th in thetas:
+        for b in betas:
+            st = replace(base, theta=th, beta=b)
+            src, mpi, pp = _build(st)
+            prob = SchedulingProblem(src, b, st.gamma, st.t_max)
+            m = policy_metrics(prob, mpi)
+            pm = policy_metrics(prob, pp)
+            rows.append(
+                {
+                    "theta": th,
+                    "log2_theta": math.log2(th),
+                    "beta": b,
+                    "theta_reading": st.theta_reading,
+                    "entropy_tau": m.entropy_tau,
+                    "transmission_rate": m.transmission_rate,
+                    "mpi_average_reward": m.average_reward,
+                    "pp_average_reward": pm.average_reward,
+                    "pp_period": int(pp.sigma[0]),
+                    "mpi_discounted": m.discounted_value,
+                    "pp_discounted": pm.discounted_value,
+                }
+            )
+    return rows
+
+
+def figure3_table(setting: Setting = Setting(), n_steps: int = 200, seed: int = 0) -> list[dict]:
+    """Fig. 3: leakage over one episode for PP, MPI and ADE (same state path)."""
+    rows = []
+    for kind in ("pp", "mpi", "ade"):
+        src, bob = bob_for(Config(setting, kind, n_steps))  # type: ignore[arg-type]
+        res = simulate(
+            src, bob, n_steps, np.random.default_rng([seed, 3]), beta=setting.beta,
+            D=setting.D, method=setting.method,
+        )
+        for n in range(n_steps):
+            rows.append({"policy": kind, "step": n, "leakage": float(res.leakage[n]),
+                         "mode": int(res.mode[n]), "pull": bool(res.pulls[n])})
+    return rows
+
+
+METRICS = ("mean_leakage", "mean_reward", "bob_accuracy", "eve_accuracy", "max_leakage",
+           "transmission_rate", "periodic_fraction", "above_lmax_fraction")
+
+
+def grid_table(
+    n_episodes: int,
+    n_steps: int,
+    seed: int,
+    *,
+    thetas: Sequence[float] = THETAS,
+    betas: Sequence[float] = BETAS,
+    policies: Sequence[PolicyKind] = ("pp", "mpi", "ade"),
+    base: Setting = Setting(),
+    jobs: int = 1,
+    backend: Backend = "local",
+    scheduler: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> list[dict]:
+    """Figs. 4–6: mean (and std over episodes) of every metric per grid point and policy."""
+    configs = [
+        Config(replace(base, theta=th, beta=b), pol, n_steps)
+        for pol in policies for th in thetas for b in betas
+    ]
+    res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,
+                       scheduler=scheduler, progress=progress)
+    rows = []
+    for cfg, eps in zip(configs, res, strict=True):
+        row: dict = {"policy": cfg.policy, "theta": cfg.setting.theta,
+                     "log2_theta": math.log2(cfg.setting.theta), "beta": cfg.setting.beta,
+                     "D": cfg.setting.D, "n_episodes": n_episodes, "n_steps": n_steps}
+        for k in METRICS:
+            row[k], row[k + "_std"] = _agg(eps, k)
+        rows.append(row)
+    return rows
+
+
+def fig7_table(
+    n_episodes: int,
+    n_steps: int,
+    seed: int,
+    *,
+    delays: Sequence[int] = (1, 5, 10, 15),
+    base: Setting = Setting(),
+    jobs: int = 1,
+    backend: Backend = "local",
+    scheduler: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> list[dict]:
+    """Fig. 7: mean ± std over episodes of leakage and reward for each ``D``."""
+    configs = [Config(replace(base, D=d), pol, n_steps)
+               for d in delays for pol in ("pp", "mpi", "ade")]
+    res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,
+                       scheduler=scheduler, progress=progress)
+    rows = []
+    for cfg, eps in zip(configs, res, strict=True):
+        row: dict = {"policy": cfg.policy, "D": cfg.setting.D, "n_episodes": n_episodes}
+        for k in METRICS:
+            row[k], row[k + "_std"] = _agg(eps, k)
+        rows.append(row)
+    return rows
+
+
+def setting_dict(st: Setting) -> dict:
+    return asdict(st)
+
+
