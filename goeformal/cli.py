@@ -1,0 +1,329 @@
+"""The ``goeformal`` command line (typer). Thin: parses, calls the API, prints.
+
+Every subcommand accepts ``--json`` (valid JSON on stdout and nothing else) and exits
+non-zero with a one-line ``error: ...`` message on bad input (``--debug`` shows the
+traceback).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import sys
+import time
+from contextlib import contextmanager
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from goeformal.chains import MarkovSource, paper_chain
+from goeformal.scheduling import (
+    DEFAULT_GAMMA,
+    SchedulingProblem,
+    best_periodic,
+    policy_metrics,
+    solve_mpi,
+)
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    help="Exact analysis of timing attacks on goal-oriented communication.",
+)
+
+
+class Reading(str, Enum):
+    printed = "printed"
+    inverse = "inverse"
+
+
+class PolicyOpt(str, Enum):
+    mpi = "mpi"
+    pp = "pp"
+
+
+class MethodOpt(str, Enum):
+    exact = "exact"
+    paper = "paper"
+
+
+class EveOpt(str, Enum):
+    naive = "naive"
+    aware = "aware"
+
+
+States = Annotated[int, typer.Option("--states", help="|S| of the paper's chain.")]
+Theta = Annotated[float, typer.Option("--theta", help="Density decay θ > 0.")]
+ThetaReadingOpt = Annotated[
+    Reading, typer.Option("--theta-reading", help="Exponent θ as printed, or 1/θ (erratum 9).")
+]
+Beta = Annotated[float, typer.Option("--beta", help="Pull cost β >= 0.")]
+Gamma = Annotated[float, typer.Option("--gamma", help="Discount 0 <= γ < 1.")]
+Tmax = Annotated[int, typer.Option("--tmax", help="Largest interval T_max >= 1.")]
+ChainPath = Annotated[
+    Path | None,
+    typer.Option("--chain", help="Your own chain: JSON {'P': rows, 'mu0': ...} or .npy matrix."),
+]
+Json = Annotated[bool, typer.Option("--json", help="Print JSON only.")]
+
+
+def _source(states: int, theta: float, reading: Reading, chain: Path | None) -> MarkovSource:
+    if chain is not None:
+        return MarkovSource.from_file(chain)
+    return paper_chain(states, theta, theta_reading=reading.value)
+
+
+def _emit(obj: dict[str, Any], as_json: bool) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(show_header=False)
+    for k, v in obj.items():
+        if isinstance(v, float):
+            v = f"{v:.6g}"
+        elif isinstance(v, list) and len(v) > 12 and all(isinstance(x, float) for x in v):
+            v = "[" + ", ".join(f"{x:.3g}" for x in v[:12]) + ", ...]"
+        table.add_row(str(k), str(v))
+    Console().print(table)
+
+
+@app.command()
+def chain(
+    states: States = 30,
+    theta: Theta = 32.0,
+    theta_reading: ThetaReadingOpt = Reading.printed,
+    chain: ChainPath = None,
+    eps: Annotated[float, typer.Option(help="TV threshold of the mixing time.")] = 0.25,
+    json_out: Json = False,
+) -> None:
+    """Summary of a chain: stationary law and entropy, period, irreducibility, mixing time."""
+    src = _source(states, theta, theta_reading, chain)
+    _emit(src.summary(eps), json_out)
+
+
+def _schedule_summary(src: MarkovSource, beta: float, gamma: float, tmax: int) -> dict[str, Any]:
+    prob = SchedulingProblem(src, beta, gamma, tmax)
+    res = solve_mpi(prob)
+    m = policy_metrics(prob, res.policy)
+    pp, pm = best_periodic(prob)
+    return {
+        "sigma": res.sigma.tolist(),
+        "transmission_rate": m.transmission_rate,
+        "entropy_tau": m.entropy_tau,
+        "pp_period": int(pp.sigma[0]),
+        "expected_reward": {"mpi": m.average_reward, "pp": pm.average_reward},
+        "discounted_value": {"mpi": m.discounted_value, "pp": pm.discounted_value},
+        "bob_accuracy": {"mpi": m.bob_accuracy, "pp": pm.bob_accuracy},
+        "mpi_iterations": res.iterations,
+        "bellman_residual": res.bellman_residual,
+        "gamma": gamma,
+        "beta": beta,
+        "t_max": tmax,
+    }
+
+
+@app.command()
+def schedule(
+    states: States = 30,
+    theta: Theta = 32.0,
+    theta_reading: ThetaReadingOpt = Reading.printed,
+    beta: Beta = 1.0,
+    gamma: Gamma = DEFAULT_GAMMA,
+    tmax: Tmax = 10,
+    chain: ChainPath = None,
+    json_out: Json = False,
+) -> None:
+    """Bob's MPI schedule σ, its rate and H(τ), and the best periodic polling.
+
+    ``expected_reward`` is the exact long-run average reward per step."""
+    src = _source(states, theta, theta_reading, chain)
+    _emit(_schedule_summary(src, beta, gamma, tmax), json_out)
+
+
+@app.command()
+def leakage(
+    states: States = 30,
+    theta: Theta = 32.0,
+    theta_reading: ThetaReadingOpt = Reading.printed,
+    beta: Beta = 1.0,
+    gamma: Gamma = DEFAULT_GAMMA,
+    tmax: Tmax = 10,
+    chain: ChainPath = None,
+    D: Annotated[int, typer.Option("--D", help="Delay D >= 0.")] = 5,
+    policy: Annotated[PolicyOpt, typer.Option(help="Bob's policy.")] = PolicyOpt.mpi,
+    steps: Annotated[int, typer.Option(help="Episode length.")] = 200,
+    seed: Annotated[int, typer.Option(help="Seed of the episode.")] = 0,
+    method: Annotated[MethodOpt, typer.Option(help="Eve's smoother.")] = MethodOpt.exact,
+    json_out: Json = False,
+) -> None:
+    """Eve's leakage L_E(n; D) over one simulated episode."""
+    from goeformal.experiments import simulate
+
+    src = _source(states, theta, theta_reading, chain)
+    prob = SchedulingProblem(src, beta, gamma, tmax)
+    pol = solve_mpi(prob).policy if policy is PolicyOpt.mpi else best_periodic(prob)[0]
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+    res = simulate(src, pol, steps, np.random.default_rng(seed), beta=beta, D=D,
+                   method=method.value)
+    s = res.summary()
+    out = {
+        "mean_leakage": s["mean_leakage"],
+        "max_leakage": s["max_leakage"],
+        "eve_accuracy": None if math.isnan(s["eve_accuracy"]) else s["eve_accuracy"],
+        "bob_accuracy": s["bob_accuracy"],
+        "mean_reward": s["mean_reward"],
+        "transmission_rate": s["transmission_rate"],
+        "policy": policy.value,
+        "sigma": pol.sigma.tolist(),
+        "method": method.value,
+        "leakage": res.leakage.tolist(),
+    }
+    _emit(out, json_out)
+
+
+# --------------------------------------------------------------------------- reproduce
+
+
+def _write_csv(rows: list[dict], path: Path) -> None:
+    """Write atomically (temporary name, then rename): no half-written file on Ctrl-C."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, path)
+
+
+@contextmanager
+def _progress(total: int, enabled: bool):  # noqa: ANN202
+    if not enabled:
+        yield lambda k: None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/"
+                  "{task.total}"), TimeElapsedColumn(), transient=False,
+                  console=__import__("rich.console").console.Console(stderr=True)) as p:
+        task = p.add_task("episodes", total=total)
+        yield lambda k: p.advance(task, k)
+
+
+@app.command()
+def reproduce(
+    quick: Annotated[bool, typer.Option("--quick", help="Few short episodes (< 1 min).")] = False,
+    out: Annotated[Path, typer.Option(help="Output folder.")] = Path("results"),
+    jobs: Annotated[int, typer.Option(help="Worker processes.")] = 1,
+    seed: Annotated[int, typer.Option(help="Root seed.")] = 0,
+    theta_reading: ThetaReadingOpt = Reading.inverse,
+    gamma: Gamma = DEFAULT_GAMMA,
+    eve: Annotated[EveOpt, typer.Option(help="Eve's model of ADE.")] = EveOpt.naive,
+    method: Annotated[MethodOpt, typer.Option(help="Eve's smoother.")] = MethodOpt.exact,
+    backend: Annotated[str, typer.Option(help="local or dask.")] = "local",
+    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address.")] = None,
+    json_out: Json = False,
+) -> None:
+    """Reproduce Figs. 2–7 of the paper: CSV tables and PNG/PDF figures in OUT.
+
+    The default θ reading is ``inverse`` (exponent 1/θ), the one the paper's figures were
+    made with (docs/reproduction.md)."""
+    from goeformal import experiments as ex
+    from goeformal import plots
+
+    n_ep, n_steps = (2, 100) if quick else (10, 200)
+    base = ex.Setting(theta_reading=theta_reading.value, gamma=gamma, eve=eve.value,
+                      method=method.value)
+    t0 = time.perf_counter()
+    fig2 = ex.figure2_table(base=base)
+    _write_csv(fig2, out / "fig2_schedule.csv")
+    fig3 = ex.figure3_table(base, n_steps=200, seed=seed)
+    _write_csv(fig3, out / "fig3_leakage_episode.csv")
+    total = 3 * len(ex.THETAS) * len(ex.BETAS) * n_ep + 12 * n_ep
+    with _progress(total, not json_out) as adv:
+        grid = ex.grid_table(n_ep, n_steps, seed, base=base, jobs=jobs, backend=backend,
+                             scheduler=scheduler, progress=adv)
+        fig7 = ex.fig7_table(n_ep, n_steps, seed, base=base, jobs=jobs, backend=backend,
+                             scheduler=scheduler, progress=adv)
+    _write_csv(grid, out / "fig4-6_grid.csv")
+    _write_csv(fig7, out / "fig7_delay.csv")
+    figs = [plots.plot_figure2(fig2, out), plots.plot_figure3(fig3, out, base.l_min, base.l_max)]
+    figs += [plots.plot_grid(grid, out, pol, k) for pol, k in (("pp", 4), ("mpi", 5), ("ade", 6))]
+    figs.append(plots.plot_delay(fig7, out))
+
+    def mean(pol: str, key: str) -> float:
+        return float(np.mean([r[key] for r in grid if r["policy"] == pol]))
+
+    summary = {
+        "quick": quick,
+        "n_episodes": n_ep,
+        "n_steps": n_steps,
+        "wall_time_s": time.perf_counter() - t0,
+        "setting": ex.setting_dict(base),
+        "grid_mean": {p: {k: mean(p, k) for k in ("mean_leakage", "mean_reward",
+                                                  "bob_accuracy", "eve_accuracy")}
+                      for p in ("pp", "mpi", "ade")},
+        "fig7": [{k: r[k] for k in ("policy", "D", "mean_leakage", "mean_leakage_std",
+                                    "mean_reward", "mean_reward_std")} for r in fig7],
+        "figures": [str(p) for p in figs],
+    }
+    tmp = out / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2))
+    os.replace(tmp, out / "summary.json")
+    if json_out:
+        _emit(summary, True)
+    else:
+        print(f"wrote {len(figs)} figures and 4 tables to {out}/ in "
+              f"{summary['wall_time_s']:.1f} s", file=sys.stderr)
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point; returns the exit status."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args
+    if debug:
+        args.remove("--debug")
+    if not args:
+        args = ["--help"]
+    try:
+        app(args=args, prog_name="goeformal", standalone_mode=False)
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        # typer >= 0.20 vendors click (typer._click), so its exceptions are matched by
+        # class name rather than by importing a private module.
+        kinds = {c.__name__ for c in type(exc).__mro__}
+        if "Exit" in kinds:
+            return int(getattr(exc, "exit_code", 0) or 0)
+        if "Abort" in kinds:
+            print("error: interrupted", file=sys.stderr)
+            return 130
+        if debug:
+            raise
+        if "ClickException" in kinds:
+            print(f"error: {exc.format_message().splitlines()[0]}", file=sys.stderr)  # type: ignore[attr-defined]
+            return 2
+        if isinstance(exc, ValueError | OSError):
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            print(f"error: {msg}", file=sys.stderr)
+            return 1
+        raise
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,120 @@
+"""Matplotlib renderings of the experiment tables (one function per paper figure).
+
+Each function writes ``<stem>.png`` and ``<stem>.pdf`` into ``out`` and returns the PNG
+path. Axes, units and colour bars follow the paper: heatmaps have ``β`` on x and
+``log2 θ`` on y with a colour bar on ``[0, 1]`` (``[0, 3]`` bits for ``H(τ)``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["plot_delay", "plot_figure2", "plot_figure3", "plot_grid"]
+
+
+def _plt():  # noqa: ANN202 - matplotlib is an optional dependency (cli extra)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, out: Path, stem: str) -> Path:  # noqa: ANN001
+    out.mkdir(parents=True, exist_ok=True)
+    png = out / f"{stem}.png"
+    for path in (png, out / f"{stem}.pdf"):
+        tmp = path.with_name(path.stem + ".tmp" + path.suffix)
+        fig.savefig(tmp, dpi=150, bbox_inches="tight")
+        tmp.replace(path)
+    _plt().close(fig)
+    return png
+
+
+def _matrix(rows: Sequence[dict], key: str) -> tuple[np.ndarray, list[float], list[float]]:
+    ys = sorted({r["log2_theta"] for r in rows})
+    xs = sorted({r["beta"] for r in rows})
+    M = np.full((len(ys), len(xs)), np.nan)
+    for r in rows:
+        M[ys.index(r["log2_theta"]), xs.index(r["beta"])] = r[key]
+    return M, xs, ys
+
+
+def _heat(ax, rows: Sequence[dict], key: str, label: str, vmax: float = 1.0) -> None:  # noqa: ANN001
+    M, xs, ys = _matrix(rows, key)
+    im = ax.imshow(M, origin="lower", aspect="auto", vmin=0.0, vmax=vmax, cmap="plasma",
+                   extent=(xs[0] - 0.1, xs[-1] + 0.1, ys[0] - 0.5, ys[-1] + 0.5))
+    ax.set_xlabel(r"transmission cost $\beta$")
+    ax.set_ylabel(r"$\log_2\theta$")
+    ax.set_yticks(ys)
+    ax.figure.colorbar(im, ax=ax, orientation="horizontal", location="top", label=label)
+
+
+def plot_figure2(rows: Sequence[dict], out: Path) -> Path:
+    """Fig. 2: ``H(τ)`` [bits] and transmission probability of the MPI schedule."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.8))
+    _heat(axes[0], rows, "entropy_tau", r"$H(\tau)$ [bits]", vmax=3.0)
+    _heat(axes[1], rows, "transmission_rate", "transmission probability")
+    return _save(fig, out, "fig2_schedule")
+
+
+def plot_figure3(rows: Sequence[dict], out: Path, l_min: float, l_max: float) -> Path:
+    """Fig. 3: leakage ``L_E(n; D)`` over one episode for PP, MPI and ADE."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    for kind, style in (("pp", "o-"), ("mpi", "s-"), ("ade", "^-")):
+        pts = [r for r in rows if r["policy"] == kind]
+        ax.plot([r["step"] for r in pts], [r["leakage"] for r in pts], style, ms=2, lw=0.8,
+                label=kind.upper(), markevery=10)
+    for y in (l_min, l_max):
+        ax.axhline(y, ls="--", color="0.2", lw=0.8)
+    ax.set_xlabel("time step $n$")
+    ax.set_ylabel(r"leakage $L_E(n;D)$")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(loc="lower right", ncols=3)
+    ax.grid(alpha=0.3)
+    return _save(fig, out, "fig3_leakage_episode")
+
+
+def plot_grid(rows: Sequence[dict], out: Path, policy: str, fig_no: int) -> Path:
+    """Figs. 4–6: leakage, reward, η_B and η_E heatmaps for one policy."""
+    plt = _plt()
+    pts = [r for r in rows if r["policy"] == policy]
+    fig, axes = plt.subplots(2, 2, figsize=(8, 7.5))
+    for ax, (key, label) in zip(
+        axes.flat,
+        (("mean_leakage", r"$E[L_E]$"), ("mean_reward", r"$E[r]$"),
+         ("bob_accuracy", r"$\eta_B$"), ("eve_accuracy", r"$\eta_E$")),
+        strict=True,
+    ):
+        _heat(ax, pts, key, label)
+    fig.suptitle(f"{policy.upper()} (D = {pts[0]['D']})")
+    fig.tight_layout()
+    return _save(fig, out, f"fig{fig_no}_{policy}_grid")
+
+
+def plot_delay(rows: Sequence[dict], out: Path) -> Path:
+    """Fig. 7: mean ± std of leakage and reward against ``D``."""
+    plt = _plt()
+    delays = sorted({r["D"] for r in rows})
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.2))
+    x = np.arange(len(delays))
+    for ax, key, label in ((axes[0], "mean_leakage", r"$E[L_E]$"),
+                           (axes[1], "mean_reward", r"$E[r]$")):
+        for i, kind in enumerate(("pp", "mpi", "ade")):
+            pts = {r["D"]: r for r in rows if r["policy"] == kind}
+            ax.bar(x + (i - 1) * 0.25, [pts[d][key] for d in delays], 0.25,
+                   yerr=[pts[d][key + "_std"] for d in delays], capsize=2, label=kind.upper())
+        ax.set_xticks(x, [str(d) for d in delays])
+        ax.set_xlabel("maximum delay $D$ [steps]")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].set_ylim(0, 1)
+    axes[0].legend(ncols=3, fontsize=8)
+    fig.tight_layout()
+    return _save(fig, out, "fig7_delay")
