@@ -60,8 +60,11 @@ def ade_rule(xi: int, l_sem: float, l_per: float, l_min: float, l_max: float) ->
 
 def predict_leakage(tracker: EveTracker, tau: int, tau_table: NDArray[np.int64] | None) -> float:
     """Largest ``L_E(n; D)`` over the hypothetical next interval of length ``tau``
-    (``tau - 1`` silent steps then a pull), reading it through ``tau_table``."""
-    t = tracker.clone(tau_table=tau_table)
+    (``tau - 1`` silent steps then a pull), reading it through ``tau_table``.
+
+    An interval that Eve's current belief rules out is predicted with the blind update:
+    its value is never used for a state Eve considers possible."""
+    t = tracker.clone(tau_table=tau_table, on_impossible="blind")
     best = -np.inf
     for k in range(1, tau + 1):
         t.observe(k == tau)

@@ -352,12 +352,17 @@ class EveTracker:
             np.add.at(f, (mode_map[xi_prev], np.arange(S)), joint[xi_prev])
         self._epochs[-1] = _Epoch(t, f, tau_table, mode_map)
 
-    def clone(self, *, tau_table: ArrayLike | None = None) -> EveTracker:
+    def clone(
+        self, *, tau_table: ArrayLike | None = None, on_impossible: OnImpossible | None = None
+    ) -> EveTracker:
         """An independent copy without dynamics (for Bob's "what if" predictions), with the
         last epoch's intervals optionally replaced by ``tau_table`` (``(M, S)``)."""
         new = object.__new__(EveTracker)
         new.__dict__.update(self.__dict__)
         new._dynamics = None
+        if on_impossible is not None:
+            _check_choice(on_impossible, "on_impossible", ("raise", "blind"))
+            new.on_impossible = on_impossible
         new.blind_steps = list(self.blind_steps)
         new._epochs = deque(
             _Epoch(e.t, e.f, e.tau_table, e.mode_map, e.blind, e.tau_next) for e in self._epochs
@@ -436,6 +441,18 @@ class EveTracker:
             self._epochs.popleft()
 
     # -- smoothing --------------------------------------------------------------------
+    def _last_powers(self, ells: NDArray[np.int64]) -> NDArray[np.float64]:
+        """``P^ℓ`` for the consecutive ``ells`` of the last epoch. A blind Eve can sit in a
+        silence longer than ``t_max``, beyond the stored powers: extend them then."""
+        if ells.size == 0 or ells[-1] <= self.model.t_max:
+            return self._P[ells]
+        P1 = self.model.source.P
+        out = np.empty((ells.size, self._S, self._S))
+        out[0] = np.linalg.matrix_power(P1, int(ells[0]))
+        for i in range(1, ells.size):
+            out[i] = out[i - 1] @ P1
+        return out
+
     def _mask(self, ep: _Epoch, u: int | None) -> NDArray[np.float64]:
         """Emission likelihood of the interval after ``ep``: ``[τ = τ_next]`` or, for the
         last epoch, ``[τ > u]`` (the silence); all ones if blind."""
@@ -462,7 +479,7 @@ class EveTracker:
         g = (last.f * mask).sum(axis=0)
         m0 = max(last.t, lo)
         ells = np.arange(m0 - last.t, u + 1)
-        rows = g @ P[ells]  # (len, S)
+        rows = g @ self._last_powers(ells)  # (len, S)
         out[n - (last.t + ells)] = rows / rows.sum(axis=1, keepdims=True)
         b = mask  # backward message at epoch K, (M, S)
         for k in range(K - 1, -1, -1):
@@ -501,7 +518,7 @@ class EveTracker:
             phis[k] = _normalise((ep.f * b).sum(axis=0))[0]
         last = eps[K]
         ells = np.arange(max(last.t, lo) - last.t, n - last.t + 1)
-        rows = phis[K] @ P[ells]  # blind propagation after the last pull
+        rows = phis[K] @ self._last_powers(ells)  # blind propagation after the last pull
         out[n - (last.t + ells)] = rows / rows.sum(axis=1, keepdims=True)
         for k in range(K):
             ep = eps[k]

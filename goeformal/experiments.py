@@ -104,12 +104,14 @@ def simulate(
     beta: float,
     D: int,
     method: Method = "exact",
+    states: NDArray[np.int64] | None = None,
 ) -> EpisodeResult:
     """Simulate one episode of ``n_steps`` steps (step 0 is a pull of ``s(0) ~ mu0``).
 
     Bob follows ``bob`` (a timing policy, e.g. MPI's or PP's, or ADE); Eve smooths the
     pull pattern exactly with the model matching ``bob`` (for ADE, ``bob.eve``) and her
-    leakage ``L_E(n; D)`` is recorded at every step.
+    leakage ``L_E(n; D)`` is recorded at every step. ``states`` replays a given state
+    path instead of sampling one (``rng`` is then unused), e.g. for exact enumeration.
     """
     if not isinstance(rng, np.random.Generator):
         raise ValueError("rng must be a numpy.random.Generator")
@@ -123,7 +125,12 @@ def simulate(
         raise ValueError("bob's policy and source have different numbers of states")
     t_max = pol.t_max
     est_table = source.matrix_powers(t_max).argmax(axis=2).T  # [s, Δ]
-    x = sample_path(source, n_steps, rng)
+    if states is None:
+        x = sample_path(source, n_steps, rng)
+    else:
+        x = np.asarray(states, dtype=np.int64)
+        if x.shape != (n_steps,) or x.min() < 0 or x.max() >= source.n_states:
+            raise ValueError(f"states must be {n_steps} state indices in 0..{source.n_states - 1}")
     tracker = make_eve_tracker(source, bob, D, method=method)
     H = source.stationary_entropy
     est = np.empty(n_steps, dtype=np.int64)

@@ -189,6 +189,8 @@ class SchedulingProblem:
     def apply_policy(self, V: NDArray[np.float64], pull: NDArray[np.bool_]) -> NDArray[np.float64]:
         """``T_π V`` for the deterministic decision table ``pull``."""
         q_wait, q_pull = self.q_values(V)
+        pull = np.array(pull, dtype=bool)
+        pull[:, -1] = True  # the pull at Δ = t_max is forced, as in evaluate()
         return np.where(pull, q_pull, q_wait)
 
     def evaluate(self, pull: ArrayLike) -> NDArray[np.float64]:

@@ -1,0 +1,182 @@
+"""The entropy version of the timing game: Eve pays a logarithmic score.
+
+Eve announces a forecast ``q_{t,o} ∈ Δ(S)`` of ``s(t)`` for every observation
+``(t, o)`` (pattern ``o = y(0..L_t)``) and pays the log-loss ``-log2 q_{t,o}(s(t))``; Bob's
+payoff is his reward plus ``ε`` times Eve's expected log-loss::
+
+    u_H(x, q) = sum_σ x_σ R_σ + ε sum_{t,o,s} J_x[(t,o), s] (-log2 q_{t,o}(s)),
+    J_x = sum_σ x_σ W_σ.
+
+The log score is proper: Eve's best response to ``x`` is her posterior
+``q = J_x / sum_s J_x``, so Bob's guaranteed payoff is
+
+    f(x) = R'x + ε sum_t H_x(s(t) | y(0..L_t))   (bits),
+
+concave in ``x`` (conditional entropy is ``-sum rel_entr(J, m)`` with ``J`` and the
+pattern law ``m`` linear in ``x``). The value ``max_x f(x)`` is an exponential-cone
+program (``cp.rel_entr``), solved with CLARABEL. Its certificate is the pair
+(exact ``f(x*)``, the best upper bound ``max_σ u_H(σ, q)`` over Eve forecasts ``q`` derived
+from ``x*``): both bound the value, so their gap bounds the error of either.
+
+The gradient of ``f`` along ``σ`` is ``u_H(σ, posterior(x))`` (the ``+1`` terms of the
+entropy derivative cancel), so at the optimum the KKT conditions say
+``max_σ u_H(σ, posterior(x*)) = f(x*)``: the upper bound is tight.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from goeformal._validation import check_real
+from goeformal.game.lp import Certificate, _check_solver, _make_certificate, _solve
+from goeformal.game.model import GameTables, TimingGame, _as_mixture, game_tables, policy_label
+
+__all__ = [
+    "EntropyEquilibrium",
+    "conditional_entropy",
+    "entropy_guarantee",
+    "entropy_payoff_against",
+    "posterior_forecast",
+    "solve_entropy_game",
+]
+
+_LN2 = math.log(2.0)
+_ENTROPY_SOLVERS = ("CLARABEL", "SCS")
+
+
+def _xlog2x(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    out = np.zeros_like(v)
+    pos = v > 0
+    out[pos] = v[pos] * np.log2(v[pos])
+    return out
+
+
+def conditional_entropy(tables: GameTables, x: ArrayLike) -> NDArray[np.float64]:
+    """``H_x(s(t) | y(0..L_t))`` in bits for every ``t``, shape ``(N,)``."""
+    xx = _as_mixture(tables, x)
+    J = np.einsum("b,bks->ks", xx, tables.flat_joint)
+    m = J.sum(axis=1)
+    h = -_xlog2x(J).sum(axis=1) + _xlog2x(m)
+    return np.array([blk.sum() for blk in tables.split(h)])
+
+
+def entropy_guarantee(tables: GameTables, x: ArrayLike) -> float:
+    """Bob's payoff of ``x`` against Eve's best (posterior) forecast:
+    ``R'x + ε sum_t H_x(s(t) | pattern)``."""
+    xx = _as_mixture(tables, x)
+    return float(xx @ tables.reward + tables.game.epsilon * conditional_entropy(tables, xx).sum())
+
+
+def posterior_forecast(tables: GameTables, x: ArrayLike) -> NDArray[np.float64]:
+    """Eve's best response to ``x``: ``q[i] = J_x[i] / sum_s J_x[i, s]`` (uniform on
+    observations of probability 0 under ``x``)."""
+    xx = _as_mixture(tables, x)
+    J = np.einsum("b,bks->ks", xx, tables.flat_joint)
+    m = J.sum(axis=1, keepdims=True)
+    S = tables.n_states
+    return np.where(m > 0, J / np.where(m > 0, m, 1.0), 1.0 / S)
+
+
+def entropy_payoff_against(tables: GameTables, q: ArrayLike) -> NDArray[np.float64]:
+    """``u_H(σ, q)`` for every pure policy ``σ`` (``+inf`` where ``q = 0`` on an event of
+    positive probability under ``σ``)."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (tables.n_observations, tables.n_states):
+        raise ValueError(
+            f"q must have shape ({tables.n_observations}, {tables.n_states}), got {q.shape}"
+        )
+    W = tables.flat_joint
+    with np.errstate(divide="ignore"):
+        loss = np.where(q > 0, -np.log2(np.where(q > 0, q, 1.0)), np.inf)
+    pos = W > 0
+    contrib = np.where(pos, W * np.where(pos, loss[None], 0.0), 0.0)
+    return tables.reward + tables.game.epsilon * contrib.sum(axis=(1, 2))
+
+
+@dataclass(frozen=True, eq=False)
+class EntropyEquilibrium:
+    """Certified solution of the entropy game.
+
+    ``eve_strategy[i]`` is Eve's forecast at observation ``tables.observations[i]`` (her
+    posterior under ``bob_strategy``, smoothed as needed for a finite bound).
+    """
+
+    value: float
+    bob_strategy: NDArray[np.float64]
+    eve_strategy: NDArray[np.float64]
+    certificate: Certificate
+    tables: GameTables
+    solver: str
+    status: str
+    method: str = "entropy"
+
+    def bob_support(self, atol: float = 1e-7) -> dict[str, float]:
+        return {
+            policy_label(s): float(p)
+            for s, p in zip(self.tables.policies, self.bob_strategy, strict=True)
+            if p > atol
+        }
+
+
+def solve_entropy_game(
+    game: TimingGame,
+    *,
+    solver: str = "CLARABEL",
+    tol: float = 1e-6,
+    tables: GameTables | None = None,
+) -> EntropyEquilibrium:
+    """Value of the entropy game, ``max_x R'x + ε sum_t H_x(s(t) | y(0..L_t))``.
+
+    Exponential-cone program: ``H = -(1/ln 2) sum rel_entr(J_x, m_x)`` with ``J_x`` and
+    the pattern law ``m_x`` linear in ``x``. The certificate's ``dual`` is the upper bound
+    ``min_η max_σ u_H(σ, q_η)``, ``q_η`` the posterior under
+    ``(1 - η) x* + η uniform`` for a few ``η`` (``η = 0`` included), valid for any ``η``.
+
+    Parameters
+    ----------
+    game : TimingGame
+    solver : {"CLARABEL", "SCS"}
+        A conic solver with the exponential cone (HiGHS has none).
+    tol : float
+        Certificate tolerance (interior-point accuracy, default ``1e-6``).
+    tables : GameTables, optional
+    """
+    _check_solver(solver, _ENTROPY_SOLVERS)
+    tol = check_real(tol, "tol", low=0.0)
+    tab = game_tables(game) if tables is None else tables
+    if tab.game is not game:
+        raise ValueError("tables were computed for a different game")
+    B, K, S = tab.flat_joint.shape
+    eps = game.epsilon
+    C = tab.flat_joint.transpose(1, 2, 0).reshape(K * S, B)
+    Mrow = tab.flat_joint.sum(axis=2).T  # (K, B): pattern law per policy
+    live = np.flatnonzero(C.max(axis=1) > 0)  # J entries that can be positive
+    x = cp.Variable(B, nonneg=True)
+    J = C[live] @ x
+    m = Mrow[live // S] @ x
+    obj = tab.reward @ x
+    if eps > 0 and live.size:
+        obj = obj - (eps / _LN2) * cp.sum(cp.rel_entr(J, m))
+    prob = cp.Problem(cp.Maximize(obj), [cp.sum(x) == 1])
+    status = _solve(prob, solver)
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or x.value is None:
+        raise RuntimeError(f"entropy program not solved: status {status}")
+    xs = np.clip(np.asarray(x.value, dtype=float), 0.0, None)
+    xs /= xs.sum()
+    primal = float(prob.value)
+    lower = entropy_guarantee(tab, xs)
+    uniform = np.full(B, 1.0 / B)
+    best_q, upper = None, math.inf
+    for eta in (0.0, 1e-14, 1e-12, 1e-10, 1e-8, 1e-6):
+        q = posterior_forecast(tab, (1.0 - eta) * xs + eta * uniform)
+        ub = float(entropy_payoff_against(tab, q).max())
+        if best_q is None or ub < upper:
+            best_q, upper = q, ub
+    assert best_q is not None
+    cert = _make_certificate(primal, primal, upper, lower, upper, tol)
+    return EntropyEquilibrium(primal, xs, best_q, cert, tab, solver, status)

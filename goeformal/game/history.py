@@ -1,0 +1,189 @@
+"""Exact evaluation of history-dependent Bob strategies (ADE and friends) in the game.
+
+A history-dependent strategy is a deterministic *chooser*
+``chooser(pull_times_so_far, received_states_so_far) -> τ ∈ 1..T_max``, called at every
+pull with the pull steps and received states so far (both start with step 0 and
+``s(0)``, and end with the pull just made). Bob pulls again ``τ`` steps later. ADE
+(Sec. III-C, Alg. 1) is such a strategy: its mode depends on the whole pull history.
+
+The evaluation is exact: a depth-first enumeration of every received-state history
+(branching with ``(P^τ)[s, s']`` at each pull inside the horizon), with the state
+between two pulls given by the exact bridge
+``Pr(s(a + ℓ) = x | s(a) = s, s(a + τ) = s') = (P^ℓ)[s, x] (P^(τ-ℓ))[x, s'] / (P^τ)[s, s']``
+and after the last pull by ``(P^ℓ)[s, x]``. Eve knows the chooser and best-responds
+exactly (MAP guess per observation), so the result is what the strategy *guarantees*.
+History-dependent strategies lie outside Bob's strategy set in the game
+(:class:`~goeformal.game.TimingGame` mixes over stationary ``σ``), so one may beat the
+game value: its gap can be negative.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from goeformal._validation import check_int
+from goeformal.game.model import Pattern, TimingGame
+from goeformal.scheduling import TimingPolicy
+
+__all__ = [
+    "Chooser",
+    "DEFAULT_MAX_HISTORIES",
+    "HistoryEvaluation",
+    "evaluate_history_dependent",
+    "stationary_chooser",
+]
+
+#: ``chooser(pull_times_so_far, received_states_so_far) -> next interval in 1..T_max``.
+Chooser = Callable[[tuple[int, ...], tuple[int, ...]], int]
+
+#: Largest number of complete received-state histories enumerated.
+DEFAULT_MAX_HISTORIES = 1_000_000
+
+
+def stationary_chooser(sigma: ArrayLike | TimingPolicy) -> Chooser:
+    """The chooser of a stationary timing policy: ``τ = σ(last received state)``."""
+    sig = sigma.sigma if isinstance(sigma, TimingPolicy) else np.asarray(sigma)
+    table = tuple(int(v) for v in np.asarray(sig).ravel())
+
+    def choose(times: tuple[int, ...], states: tuple[int, ...]) -> int:
+        return table[states[-1]]
+
+    return choose
+
+
+@dataclass(frozen=True, eq=False)
+class HistoryEvaluation:
+    """Exact figures of a history-dependent strategy against Eve's best response.
+
+    Attributes
+    ----------
+    reward : float
+        ``E[sum_t r(t)]`` (eq. effective_reward).
+    eve_correct : float
+        Eve's expected number of correct MAP guesses, ``sum_{t,o} max_s J[t][o, s]``.
+    guaranteed_payoff : float
+        ``reward - ε eve_correct``: Bob's payoff in the game against Eve's best response.
+    entropy_payoff : float
+        ``reward + ε sum_t H(s(t) | y(0..L_t))`` (the entropy game's payoff).
+    n_histories : int
+        Complete received-state histories enumerated.
+    patterns, joint :
+        ``joint[t][k, s] = Pr(y(0..L_t) = patterns[t][k], s(t) = s)``.
+    """
+
+    reward: float
+    eve_correct: float
+    guaranteed_payoff: float
+    entropy_payoff: float
+    n_histories: int
+    patterns: tuple[tuple[Pattern, ...], ...]
+    joint: tuple[NDArray[np.float64], ...]
+
+
+def _call(chooser: Chooser, times: tuple[int, ...], states: tuple[int, ...], T: int) -> int:
+    tau = chooser(times, states)
+    if isinstance(tau, bool) or not isinstance(tau, int | np.integer) or not 1 <= tau <= T:
+        raise ValueError(
+            f"chooser must return an interval in 1..t_max={T}; got {tau!r} after pulls "
+            f"{times} with states {states}"
+        )
+    return int(tau)
+
+
+def evaluate_history_dependent(
+    game: TimingGame, chooser: Chooser, *, max_histories: int = DEFAULT_MAX_HISTORIES
+) -> HistoryEvaluation:
+    """Evaluate a history-dependent Bob exactly against Eve's exact best response.
+
+    Parameters
+    ----------
+    game : TimingGame
+    chooser : callable
+        ``chooser(pull_times_so_far, received_states_so_far) -> τ`` in ``1..T_max``,
+        deterministic (called once per history).
+    max_histories : int
+        Refuse (``ValueError``) beyond this many complete histories.
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), 4, 1, 0.5, 1.0, 2)
+    >>> ev = evaluate_history_dependent(g, lambda times, states: 1 + (len(times) % 2))
+    >>> ev.n_histories, round(ev.reward, 6)
+    (8, 2.504)
+    """
+    if not callable(chooser):
+        raise ValueError(f"chooser must be callable, got {type(chooser).__name__}")
+    max_histories = check_int(max_histories, "max_histories", low=1)
+    N, T, S = game.horizon, game.t_max, game.n_states
+    prob = game.scheduling_problem
+    Pw = prob.powers
+    mapr = prob.map_reward
+    mu0 = np.asarray(game.source.mu0)
+    acc: list[dict[Pattern, NDArray[np.float64]]] = [{} for _ in range(N)]
+    ends = [game.observation_end(t) for t in range(N)]
+    reward = 0.0
+    leaves = 0
+    stack: list[tuple[tuple[int, ...], tuple[int, ...], float]] = [
+        ((0,), (s,), float(mu0[s])) for s in range(S - 1, -1, -1) if mu0[s] > 0
+    ]
+    while stack:
+        times, states, p = stack.pop()
+        a, s = times[-1], states[-1]
+        tau = _call(chooser, times, states, T)
+        end = min(a + tau, N)
+        reward += p * ((1.0 - game.beta) + float(mapr[s, : end - a - 1].sum()))
+        if a + tau <= N - 1:
+            row = Pw[tau, s]
+            for s2 in range(S - 1, -1, -1):
+                if row[s2] > 0:
+                    stack.append((times + (a + tau,), states + (s2,), p * float(row[s2])))
+            continue
+        leaves += 1
+        if leaves > max_histories:
+            raise ValueError(
+                f"more than max_histories={max_histories} received-state histories; "
+                "lower horizon or n_states, or raise max_histories"
+            )
+        K = len(times)
+        k = 0
+        for t in range(N):
+            while k + 1 < K and times[k + 1] <= t:
+                k += 1
+            ak, sk = times[k], states[k]
+            if t == ak:
+                dist = np.zeros(S)
+                dist[sk] = 1.0
+            elif k + 1 < K:
+                tau_k, ell = times[k + 1] - ak, t - ak
+                s_next = states[k + 1]
+                dist = Pw[ell, sk] * Pw[tau_k - ell, :, s_next] / Pw[tau_k, sk, s_next]
+            else:
+                dist = Pw[t - ak, sk]
+            L = ends[t]
+            o = tuple(v for v in times if v <= L)
+            cell = acc[t].get(o)
+            if cell is None:
+                acc[t][o] = p * dist
+            else:
+                cell += p * dist
+    patterns = tuple(tuple(sorted(d)) for d in acc)
+    joint = tuple(
+        np.array([d[o] for o in pats]).reshape(len(pats), S)
+        for d, pats in zip(acc, patterns, strict=True)
+    )
+    eve = float(sum(J.max(axis=1).sum() for J in joint))
+    H = 0.0
+    for J in joint:
+        m = J.sum(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            H += float(-np.where(J > 0, J * np.log2(np.where(J > 0, J, 1.0)), 0.0).sum())
+            H += float(np.where(m > 0, m * np.log2(np.where(m > 0, m, 1.0)), 0.0).sum())
+    eps = game.epsilon
+    return HistoryEvaluation(
+        reward, eve, reward - eps * eve, reward + eps * H, leaves, patterns, joint
+    )

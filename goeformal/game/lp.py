@@ -1,0 +1,469 @@
+"""Equilibria of the finite timing game by linear programming (Theorem 1 of the paper).
+
+Two exact LPs, one value:
+
+* **explicit** (Dantzig 1951, the reduction the proof of Theorem 1 cites): build the
+  payoff matrix ``M`` (Bob's ``T_max^|S|`` policies x Eve's ``prod_t |S|^{K_t}`` guess
+  rules), shift it positive, ``M' = M - min M + 1``, and solve
+  ``min 1'x  s.t.  M'^T x >= 1, x >= 0``; ``value = 1 / 1'x + (min M - 1)``, Bob's
+  strategy ``x / 1'x``, Eve's the normalised dual. The paper prints ``M x = 1``
+  (erratum 5, ``docs/errata_parts/05-theorem1-lp.md``): ``form="paper-equality"``
+  solves that variant for comparison.
+* **compact** (``proofs/compact_lp.md``): Eve's best response to a Bob mixture ``x`` is
+  her MAP guess per observation, so the value is
+  ``max_x  R'x - ε sum_{t,o} max_s sum_σ x_σ W_σ[t, o, s]``, an LP with one epigraph
+  variable ``u_{t,o}`` per observation: size polynomial in Bob's policy count (still
+  ``T_max^|S|``: Theorem 1's exponential growth), not in Eve's rule count.
+
+Every equilibrium carries a :class:`Certificate` computed from the returned strategies
+alone (no trust in the solver): Bob's guarantee ``min_g u(x, g)``, Eve's guarantee
+``max_σ u(σ, q)`` and the largest gain of a pure deviation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from goeformal._validation import check_int, check_real
+from goeformal.game._quiet import quiet_stdout
+from goeformal.game.model import (
+    GameTables,
+    TimingGame,
+    game_tables,
+    guaranteed_payoff,
+    payoff_against,
+    policy_label,
+)
+
+__all__ = [
+    "DEFAULT_MAX_ENTRIES",
+    "DEFAULT_TOL",
+    "Certificate",
+    "Equilibrium",
+    "MatrixGameSolution",
+    "PayoffMatrix",
+    "certify",
+    "payoff_matrix",
+    "payoff_matrix_shape",
+    "solve_compact",
+    "solve_equilibrium",
+    "solve_explicit",
+    "solve_matrix_game",
+]
+
+#: Largest explicit payoff matrix (entries) :func:`payoff_matrix` will build (80 MB).
+DEFAULT_MAX_ENTRIES = 10_000_000
+
+#: Default certificate tolerance on the duality gap and on every deviation gain.
+DEFAULT_TOL = 1e-7
+
+LPSolver = Literal["HIGHS", "CLARABEL"]
+_LP_SOLVERS = ("HIGHS", "CLARABEL")
+Form = Literal["dantzig", "paper-equality"]
+
+
+def _check_solver(solver: str, allowed: tuple[str, ...] = _LP_SOLVERS) -> str:
+    if solver not in allowed:
+        raise ValueError(f"solver must be one of {allowed}, got {solver!r}")
+    return solver
+
+
+def _solve(problem: cp.Problem, solver: str) -> str:
+    """Solve quietly (HiGHS prints a banner to fd 1 even with ``verbose=False``)."""
+    with quiet_stdout():
+        try:
+            problem.solve(solver=solver, verbose=False)
+        except cp.error.SolverError as exc:
+            return f"solver_error: {exc}"
+    return str(problem.status)
+
+
+# --------------------------------------------------------------------------- certificate
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Evidence that a pair of strategies is an equilibrium.
+
+    Attributes
+    ----------
+    primal, dual : float
+        The solver's primal and dual objectives, in game units (Bob's payoff).
+    duality_gap : float
+        ``|primal - dual|``.
+    bob_guarantee : float
+        ``min`` over Eve's pure strategies of Bob's payoff against his returned mixture
+        (computed exactly from the strategy, not taken from the solver).
+    eve_guarantee : float
+        ``max`` over Bob's pure policies of his payoff against Eve's returned strategy.
+    max_deviation_gain : float
+        ``max(eve_guarantee - value, value - bob_guarantee)``: the most either player gains
+        by a pure deviation from the equilibrium. ``>= 0`` up to round-off.
+    tolerance : float
+    passed : bool
+        ``duality_gap <= tolerance`` and ``max_deviation_gain <= tolerance``.
+    """
+
+    primal: float
+    dual: float
+    duality_gap: float
+    bob_guarantee: float
+    eve_guarantee: float
+    max_deviation_gain: float
+    tolerance: float
+    passed: bool
+
+    def to_dict(self) -> dict[str, float | bool]:
+        return {
+            "primal": self.primal,
+            "dual": self.dual,
+            "duality_gap": self.duality_gap,
+            "bob_guarantee": self.bob_guarantee,
+            "eve_guarantee": self.eve_guarantee,
+            "max_deviation_gain": self.max_deviation_gain,
+            "tolerance": self.tolerance,
+            "passed": self.passed,
+        }
+
+
+def _make_certificate(
+    value: float, primal: float, dual: float, bob_g: float, eve_g: float, tol: float
+) -> Certificate:
+    gap = abs(primal - dual)
+    dev = max(eve_g - value, value - bob_g)
+    ok = bool(np.isfinite(dev) and gap <= tol and dev <= tol)
+    return Certificate(
+        float(primal), float(dual), float(gap), float(bob_g), float(eve_g), float(dev), tol, ok
+    )
+
+
+def certify(
+    tables: GameTables,
+    value: float,
+    x: ArrayLike,
+    q: ArrayLike,
+    *,
+    primal: float,
+    dual: float,
+    tol: float = DEFAULT_TOL,
+) -> Certificate:
+    """Certificate of ``(x, q)`` for the linear game (Bob's mixture, Eve's behavioural
+    strategy ``q[i, s]``): exact best responses of each player against the other."""
+    tol = check_real(tol, "tol", low=0.0)
+    bob_g = guaranteed_payoff(tables, x)
+    eve_g = float(payoff_against(tables, q).max())
+    return _make_certificate(value, primal, dual, bob_g, eve_g, tol)
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True, eq=False)
+class Equilibrium:
+    """A certified equilibrium of a :class:`~goeformal.game.TimingGame`.
+
+    Attributes
+    ----------
+    value : float
+        The game value (Bob's payoff at equilibrium).
+    bob_strategy : ndarray, shape (B,)
+        Bob's equilibrium mixture over ``tables.policies``.
+    eve_strategy : ndarray, shape (sum K_t, S)
+        Eve's equilibrium as a behavioural strategy: ``eve_strategy[i, s]`` is the
+        probability she guesses ``s`` at observation ``tables.observations[i]``. (Payoffs
+        are additive over observations, so this is all of a mixed guess rule that
+        matters.)
+    certificate : Certificate
+    tables : GameTables
+    method : {"explicit", "compact", "entropy"}
+    solver : str
+    status : str
+        cvxpy's status string.
+    eve_mixture : dict, optional
+        ``explicit`` only: column index of the payoff matrix -> probability (support of
+        Eve's mixed strategy); decode a column with :meth:`PayoffMatrix.guess_rule`.
+    """
+
+    value: float
+    bob_strategy: NDArray[np.float64]
+    eve_strategy: NDArray[np.float64]
+    certificate: Certificate
+    tables: GameTables
+    method: str
+    solver: str
+    status: str
+    eve_mixture: dict[int, float] | None = field(default=None)
+
+    def bob_support(self, atol: float = 1e-9) -> dict[str, float]:
+        """``{"1,2,1": probability}`` over the policies played with probability ``> atol``."""
+        return {
+            policy_label(s): float(p)
+            for s, p in zip(self.tables.policies, self.bob_strategy, strict=True)
+            if p > atol
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class MatrixGameSolution:
+    """Solution of a matrix game by :func:`solve_matrix_game` (row player maximises).
+
+    ``value``, strategies and ``dual`` are ``nan`` / ``None`` when the LP is not solved
+    to optimality (``status`` says why, e.g. ``"infeasible"`` for the paper's equality
+    form on a non-square game).
+    """
+
+    value: float
+    row_strategy: NDArray[np.float64] | None
+    col_strategy: NDArray[np.float64] | None
+    primal: float
+    dual: float
+    status: str
+    form: str
+    solver: str
+    shift: float
+
+
+def solve_matrix_game(
+    M: ArrayLike, *, solver: LPSolver = "HIGHS", form: Form = "dantzig"
+) -> MatrixGameSolution:
+    """Value and optimal strategies of the zero-sum matrix game ``M`` (row player maximises).
+
+    Dantzig's reduction (Dantzig 1951; the proof of Theorem 1): with
+    ``M' = M - c``, ``c = min M - 1`` (so ``M' >= 1``), the row player's LP is
+    ``min 1'x  s.t.  M'^T x >= 1, x >= 0``; then ``v' = 1 / 1'x``, the row strategy is
+    ``v' x`` and ``value = v' + c``. The column strategy is the normalised dual ``y`` of
+    the constraints (``max 1'y  s.t.  M' y <= 1``).
+
+    Parameters
+    ----------
+    M : array_like, shape (m, n)
+    solver : {"HIGHS", "CLARABEL"}
+    form : {"dantzig", "paper-equality"}
+        ``"paper-equality"`` replaces ``M'^T x >= 1`` by ``M'^T x = 1`` as Theorem 1 prints
+        it (erratum 5): infeasible unless some equilibrium makes every column of the
+        opponent a best response.
+
+    Examples
+    --------
+    >>> sol = solve_matrix_game([[1.0, -1.0], [-1.0, 1.0]])   # matching pennies
+    >>> round(sol.value, 9) + 0.0, sol.row_strategy.round(6).tolist()
+    (0.0, [0.5, 0.5])
+    """
+    _check_solver(solver)
+    if form not in ("dantzig", "paper-equality"):
+        raise ValueError(f"form must be 'dantzig' or 'paper-equality', got {form!r}")
+    A = np.asarray(M, dtype=float)
+    if A.ndim != 2 or A.size == 0 or not np.all(np.isfinite(A)):
+        raise ValueError(f"M must be a finite non-empty 2-D matrix, got shape {A.shape}")
+    c = float(A.min()) - 1.0
+    Ap = A - c
+    x = cp.Variable(A.shape[0], nonneg=True)
+    cons = [Ap.T @ x >= 1] if form == "dantzig" else [Ap.T @ x == 1]
+    prob = cp.Problem(cp.Minimize(cp.sum(x)), cons)
+    status = _solve(prob, solver)
+    nan = math.nan
+    if status != cp.OPTIMAL or x.value is None:
+        return MatrixGameSolution(nan, None, None, nan, nan, status, form, solver, c)
+    xs = np.clip(np.asarray(x.value, dtype=float), 0.0, None)
+    primal = 1.0 / float(prob.value) + c
+    y = np.asarray(cons[0].dual_value, dtype=float).ravel()
+    if form == "dantzig":
+        y = np.clip(y, 0.0, None)
+    dual = 1.0 / float(y.sum()) + c if y.sum() > 0 else nan
+    col = y / y.sum() if form == "dantzig" and y.sum() > 0 else None
+    return MatrixGameSolution(primal, xs / xs.sum(), col, primal, dual, status, form, solver, c)
+
+
+# --------------------------------------------------------------------------- explicit matrix
+
+
+def payoff_matrix_shape(tables: GameTables) -> tuple[int, int]:
+    """``(T_max^|S|, |S|^(sum_t K_t))``: rows = Bob's policies, columns = Eve's guess
+    rules (one guess per observation). Exact Python integers, computed without building
+    anything."""
+    return tables.n_policies, tables.n_states**tables.n_observations
+
+
+@dataclass(frozen=True, eq=False)
+class PayoffMatrix:
+    """The explicit payoff matrix ``M[b, j] = u(σ_b, g_j)`` of the finite game.
+
+    Column ``j`` is the guess rule whose digits in base ``|S|`` (most significant first)
+    are Eve's guesses at the observations ``tables.observations`` in order.
+    """
+
+    matrix: NDArray[np.float64]
+    tables: GameTables
+
+    def guess_rule(self, j: int) -> NDArray[np.int64]:
+        """Eve's guesses ``g(i)`` for every observation ``i`` in column ``j``."""
+        S, K = self.tables.n_states, self.tables.n_observations
+        j = check_int(j, "j", low=0, high=self.matrix.shape[1] - 1)
+        out = np.empty(K, dtype=np.int64)
+        for i in range(K - 1, -1, -1):
+            j, out[i] = divmod(j, S)
+        return out
+
+    def column_marginals(self, mix: ArrayLike) -> NDArray[np.float64]:
+        """Behavioural strategy ``q[i, s]`` of a mixture over columns (marginal of each
+        observation's guess)."""
+        S, K = self.tables.n_states, self.tables.n_observations
+        w = np.asarray(mix, dtype=float).reshape((S,) * K) if K else np.asarray(mix)
+        q = np.empty((K, S))
+        for i in range(K):
+            q[i] = w.sum(axis=tuple(a for a in range(K) if a != i))
+        return q
+
+
+def payoff_matrix(tables: GameTables, *, max_entries: int = DEFAULT_MAX_ENTRIES) -> PayoffMatrix:
+    """Build the explicit payoff matrix (Bob's policies x all of Eve's guess rules).
+
+    ``M[b, j] = R_b - ε sum_i W_b[i, g_j(i)]`` (module :mod:`goeformal.game.model`).
+
+    Raises
+    ------
+    ValueError
+        If ``rows x columns > max_entries`` (the message gives the size; lower the
+        horizon, ``D``, ``|S|`` or ``T_max``, or raise ``max_entries``).
+    """
+    max_entries = check_int(max_entries, "max_entries", low=1)
+    rows, cols = payoff_matrix_shape(tables)
+    if rows * cols > max_entries:
+        raise ValueError(
+            f"the explicit payoff matrix has {rows} x {tables.n_states}^"
+            f"{tables.n_observations} = {rows * cols} entries > max_entries={max_entries}; "
+            "lower horizon, D, n_states or t_max, raise max_entries, or use "
+            "method='compact'"
+        )
+    W = tables.flat_joint
+    eps = tables.game.epsilon
+    acc = np.asarray(tables.reward, dtype=float)[:, None]
+    for i in range(tables.n_observations):
+        acc = (acc[:, :, None] - eps * W[:, i, None, :]).reshape(rows, -1)
+    acc.setflags(write=False)
+    return PayoffMatrix(acc, tables)
+
+
+def solve_explicit(
+    tables: GameTables,
+    *,
+    solver: LPSolver = "HIGHS",
+    tol: float = DEFAULT_TOL,
+    max_entries: int = DEFAULT_MAX_ENTRIES,
+) -> Equilibrium:
+    """Equilibrium by Dantzig's reduction on the explicit payoff matrix (Theorem 1's LP,
+    in its correct ``M'^T x >= 1`` form)."""
+    tol = check_real(tol, "tol", low=0.0)
+    pm = payoff_matrix(tables, max_entries=max_entries)
+    sol = solve_matrix_game(pm.matrix, solver=solver)
+    if sol.row_strategy is None or sol.col_strategy is None:
+        raise RuntimeError(f"explicit LP not solved: status {sol.status}")
+    q = pm.column_marginals(sol.col_strategy)
+    cert = certify(tables, sol.value, sol.row_strategy, q, primal=sol.primal, dual=sol.dual,
+                   tol=tol)
+    mix = {int(j): float(p) for j, p in enumerate(sol.col_strategy) if p > 1e-12}
+    return Equilibrium(
+        sol.value, sol.row_strategy, q, cert, tables, "explicit", solver, sol.status, mix
+    )
+
+
+# --------------------------------------------------------------------------- compact LP
+
+
+def _epigraph_matrix(K: int, S: int) -> sp.csr_matrix:
+    """``E`` with ``(E u)[i S + s] = u_i`` (repeat each observation's variable ``S`` times)."""
+    return sp.kron(sp.eye(K, format="csr"), np.ones((S, 1)), format="csr")
+
+
+def solve_compact(
+    tables: GameTables, *, solver: LPSolver = "HIGHS", tol: float = DEFAULT_TOL
+) -> Equilibrium:
+    """Equilibrium by the compact LP (``proofs/compact_lp.md``)::
+
+        max_{x, u}  R'x - ε sum_i u_i
+        s.t.        u_i >= sum_σ x_σ W_σ[i, s]   for every observation i and state s
+                    sum_σ x_σ = 1,  x >= 0.
+
+    Eve's behavioural equilibrium strategy is the normalised multiplier of the epigraph
+    constraints (stationarity in ``u_i`` gives ``sum_s λ[i, s] = ε``). With ``ε = 0`` Eve
+    is irrelevant and her MAP response to ``x`` is returned.
+    """
+    _check_solver(solver)
+    tol = check_real(tol, "tol", low=0.0)
+    B, K, S = tables.flat_joint.shape
+    eps = tables.game.epsilon
+    C = tables.flat_joint.transpose(1, 2, 0).reshape(K * S, B)
+    E = _epigraph_matrix(K, S)
+    x = cp.Variable(B, nonneg=True)
+    u = cp.Variable(K)
+    epi = C @ x - E @ u <= 0
+    norm = cp.sum(x) == 1
+    prob = cp.Problem(cp.Maximize(tables.reward @ x - eps * cp.sum(u)), [epi, norm])
+    status = _solve(prob, solver)
+    if status != cp.OPTIMAL or x.value is None:
+        raise RuntimeError(f"compact LP not solved: status {status}")
+    xs = np.clip(np.asarray(x.value, dtype=float), 0.0, None)
+    xs /= xs.sum()
+    lam = np.clip(np.asarray(epi.dual_value, dtype=float), 0.0, None).reshape(K, S)
+    sums = lam.sum(axis=1, keepdims=True)
+    J = np.einsum("b,bks->ks", xs, tables.flat_joint)
+    br = np.eye(S)[J.argmax(axis=1)]
+    q = np.where(sums > 0.5 * eps, lam / np.where(sums > 0, sums, 1.0), br) if eps > 0 else br
+    primal = float(prob.value)
+    # Dual objective: the multiplier w of sum(x) = 1, i.e. the LP dual
+    # min w  s.t.  w >= R_σ - sum_{i,s} λ[i, s] W_σ[i, s]  (equal to Eve's guarantee).
+    dual = float(norm.dual_value)
+    cert = certify(tables, primal, xs, q, primal=primal, dual=dual, tol=tol)
+    return Equilibrium(primal, xs, q, cert, tables, "compact", solver, status)
+
+
+def solve_equilibrium(
+    game: TimingGame,
+    *,
+    method: Literal["compact", "explicit"] = "compact",
+    solver: LPSolver = "HIGHS",
+    tol: float = DEFAULT_TOL,
+    max_entries: int = DEFAULT_MAX_ENTRIES,
+    tables: GameTables | None = None,
+) -> Equilibrium:
+    """Certified equilibrium of the finite timing game (Theorem 1).
+
+    Parameters
+    ----------
+    game : TimingGame
+    method : {"compact", "explicit"}
+        ``"explicit"``: Dantzig's LP on the full payoff matrix (refused above
+        ``max_entries``); ``"compact"``: the epigraph LP of ``proofs/compact_lp.md``.
+    solver : {"HIGHS", "CLARABEL"}
+    tol : float
+        Certificate tolerance.
+    max_entries : int
+        Size limit of the explicit matrix.
+    tables : GameTables, optional
+        Precomputed :func:`~goeformal.game.game_tables` (all policies).
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), 3, 0, 0.5, 1.0, 2)
+    >>> a = solve_equilibrium(g, method="explicit")
+    >>> b = solve_equilibrium(g, method="compact")
+    >>> abs(a.value - b.value) < 1e-7, a.certificate.passed, b.certificate.passed
+    (True, True, True)
+    """
+    if method not in ("compact", "explicit"):
+        raise ValueError(f"method must be 'compact' or 'explicit', got {method!r}")
+    _check_solver(solver)
+    tab = game_tables(game) if tables is None else tables
+    if tab.game is not game:
+        raise ValueError("tables were computed for a different game")
+    if method == "explicit":
+        return solve_explicit(tab, solver=solver, tol=tol, max_entries=max_entries)
+    return solve_compact(tab, solver=solver, tol=tol)

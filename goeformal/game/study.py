@@ -1,0 +1,276 @@
+"""Benchmarks of Bob's schedulers against the game value, and the Theorem 1 scaling study."""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from goeformal._validation import check_int, check_real
+from goeformal.chains import MarkovSource, random_ergodic
+from goeformal.game.entropy import solve_entropy_game
+from goeformal.game.history import Chooser, evaluate_history_dependent
+from goeformal.game.lp import (
+    DEFAULT_MAX_ENTRIES,
+    LPSolver,
+    payoff_matrix_shape,
+    solve_compact,
+    solve_equilibrium,
+    solve_explicit,
+)
+from goeformal.game.model import GameTables, TimingGame, game_tables, policy_label
+from goeformal.scheduling import (
+    DEFAULT_GAMMA,
+    SchedulingProblem,
+    TimingPolicy,
+    best_periodic,
+    solve_mpi,
+)
+
+__all__ = ["SCALING_FIELDS", "benchmark", "policy_index", "pure_guarantees", "scaling_study"]
+
+
+def policy_index(sigma: Sequence[int] | np.ndarray | TimingPolicy, t_max: int) -> int:
+    """Row of ``σ`` in :meth:`TimingGame.policies` (lexicographic, last state fastest)."""
+    sig = sigma.sigma if isinstance(sigma, TimingPolicy) else np.asarray(sigma)
+    idx = 0
+    for v in np.asarray(sig).ravel():
+        idx = idx * t_max + int(v) - 1
+    return idx
+
+
+def pure_guarantees(tables: GameTables) -> np.ndarray:
+    """What every pure policy guarantees: ``R_σ - ε sum_{t,o} max_s W_σ[t, o, s]``."""
+    return tables.reward - tables.game.epsilon * tables.flat_joint.max(axis=2).sum(axis=1)
+
+
+def benchmark(
+    game: TimingGame,
+    *,
+    chooser: Chooser | None = None,
+    method: str = "compact",
+    solver: LPSolver = "HIGHS",
+    gamma: float = DEFAULT_GAMMA,
+    tables: GameTables | None = None,
+) -> dict[str, Any]:
+    """How far Bob's schedulers are from the game value (what each *guarantees* against
+    an Eve who knows it and best-responds exactly).
+
+    Schedulers: MPI's ``σ`` (:func:`~goeformal.scheduling.solve_mpi` on the discounted
+    MDP with the same ``β``, ``T_max`` and discount ``gamma``), the best periodic policy
+    (:func:`~goeformal.scheduling.best_periodic`), the best pure ``σ`` of the game, and
+    optionally a history-dependent ``chooser`` (e.g. ADE) evaluated by
+    :func:`~goeformal.game.evaluate_history_dependent`.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``value``, ``bob_strategy`` (policy label -> probability),
+        ``certificate`` (``primal``, ``dual``, ``duality_gap``, ``max_deviation_gain``,
+        ``passed``), ``guaranteed``, ``gaps`` (``value - guaranteed``) and ``ratios``
+        (``guaranteed / value`` when ``value > 0``, else ``None``), each keyed
+        ``mpi``, ``pp``, ``best_pure``, ``ade`` (``ade`` ``None`` without a chooser),
+        ``policies`` (labels of the stationary schedulers) and ``game`` (parameters).
+        A history-dependent strategy is outside the game's strategy set, so its gap may be
+        negative.
+    """
+    check_real(gamma, "gamma", low=0.0, high=1.0, high_open=True)
+    tab = game_tables(game) if tables is None else tables
+    eq = solve_equilibrium(game, method=method, solver=solver, tables=tab)  # type: ignore[arg-type]
+    pure = pure_guarantees(tab)
+    problem = SchedulingProblem(game.source, game.beta, gamma=gamma, t_max=game.t_max)
+    mpi = solve_mpi(problem).policy
+    pp = best_periodic(problem)[0]
+    best = int(np.argmax(pure))
+    guaranteed: dict[str, float | None] = {
+        "mpi": float(pure[policy_index(mpi, game.t_max)]),
+        "pp": float(pure[policy_index(pp, game.t_max)]),
+        "best_pure": float(pure[best]),
+        "ade": None,
+    }
+    if chooser is not None:
+        guaranteed["ade"] = evaluate_history_dependent(game, chooser).guaranteed_payoff
+    v = eq.value
+    gaps = {k: (None if g is None else v - g) for k, g in guaranteed.items()}
+    ratios = {k: (None if g is None or not v > 0 else g / v) for k, g in guaranteed.items()}
+    c = eq.certificate
+    return {
+        "value": v,
+        "bob_strategy": eq.bob_support(),
+        "certificate": {
+            "primal": c.primal,
+            "dual": c.dual,
+            "duality_gap": c.duality_gap,
+            "max_deviation_gain": c.max_deviation_gain,
+            "passed": c.passed,
+        },
+        "guaranteed": guaranteed,
+        "gaps": gaps,
+        "ratios": ratios,
+        "policies": {
+            "mpi": policy_label(mpi),
+            "pp": policy_label(pp),
+            "best_pure": policy_label(tab.policies[best]),
+        },
+        "game": {
+            "n_states": game.n_states,
+            "horizon": game.horizon,
+            "D": game.D,
+            "beta": game.beta,
+            "epsilon": game.epsilon,
+            "t_max": game.t_max,
+            "gamma": gamma,
+            "method": eq.method,
+            "solver": eq.solver,
+        },
+    }
+
+
+#: Columns of the scaling table written by :func:`scaling_study`.
+SCALING_FIELDS = (
+    "n_states",
+    "t_max",
+    "horizon",
+    "D",
+    "n_policies",
+    "n_observations",
+    "explicit_rows",
+    "explicit_cols_log10",
+    "explicit_entries_log10",
+    "explicit_solved",
+    "explicit_time_s",
+    "explicit_value",
+    "compact_variables",
+    "compact_constraints",
+    "tables_time_s",
+    "compact_time_s",
+    "compact_value",
+    "compact_certified",
+    "entropy_time_s",
+    "entropy_value",
+)
+
+
+def _timed(fn: Any) -> tuple[Any, float]:
+    t0 = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0
+
+
+def scaling_study(
+    out_dir: str | Path,
+    *,
+    n_states: Sequence[int] = (2, 3, 4, 5, 6, 7),
+    t_max: Sequence[int] = (2, 3),
+    horizon: int = 4,
+    D: int = 1,
+    beta: float = 0.6,
+    epsilon: float = 0.5,
+    seed: int = 0,
+    max_entries: int = DEFAULT_MAX_ENTRIES,
+    max_policies: int = 5_000,
+    entropy_max_policies: int = 1_000,
+    stem: str = "game_scaling",
+) -> list[dict[str, Any]]:
+    """Theorem 1 evidence: LP sizes and solve times against ``|S|`` and ``T_max``.
+
+    For each ``(|S|, T_max)`` on the grid, a random ergodic chain
+    (:func:`~goeformal.chains.random_ergodic`, seed ``seed + |S|``) and the game
+    ``(horizon, D, β, ε)``: Bob's policy count ``T_max^|S|``, Eve's information sets
+    ``sum_t K_t``, the explicit matrix size ``T_max^|S| x |S|^(sum K_t)`` and the compact
+    LP size; the explicit LP is solved when it has at most ``max_entries`` entries, the
+    compact LP when ``T_max^|S| <= max_policies``, the entropy program when
+    ``T_max^|S| <= entropy_max_policies``. Writes ``{stem}.csv``, ``{stem}.png`` and
+    ``{stem}.pdf`` to ``out_dir``; returns the rows.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    horizon = check_int(horizon, "horizon", low=1)
+    max_policies = check_int(max_policies, "max_policies", low=1)
+    rows: list[dict[str, Any]] = []
+    for S in n_states:
+        S = check_int(S, "n_states", low=1)
+        for T in t_max:
+            T = check_int(T, "t_max", low=1)
+            src = MarkovSource(random_ergodic(S, seed + S))
+            game = TimingGame(src, horizon, D, beta, epsilon, T)
+            row: dict[str, Any] = dict.fromkeys(SCALING_FIELDS)
+            row.update(n_states=S, t_max=T, horizon=horizon, D=D, n_policies=T**S)
+            if T**S > max_policies:
+                rows.append(row)
+                continue
+            tab, t_tab = _timed(lambda g=game: game_tables(g, max_policies=max_policies))
+            r, c = payoff_matrix_shape(tab)
+            K = tab.n_observations
+            row.update(
+                n_observations=K,
+                explicit_rows=r,
+                explicit_cols_log10=K * math.log10(S),
+                explicit_entries_log10=math.log10(r) + K * math.log10(S),
+                compact_variables=r + K,
+                compact_constraints=K * S + 1,
+                tables_time_s=t_tab,
+            )
+            eq, t_c = _timed(lambda tb=tab: solve_compact(tb))
+            row.update(
+                compact_time_s=t_c, compact_value=eq.value, compact_certified=eq.certificate.passed
+            )
+            row["explicit_solved"] = r * c <= max_entries
+            if row["explicit_solved"]:
+                ex, t_e = _timed(lambda tb=tab: solve_explicit(tb, max_entries=max_entries))
+                row.update(explicit_time_s=t_e, explicit_value=ex.value)
+            if r <= entropy_max_policies:
+                en, t_h = _timed(lambda g=game, tb=tab: solve_entropy_game(g, tables=tb))
+                row.update(entropy_time_s=t_h, entropy_value=en.value)
+            rows.append(row)
+    with open(out / f"{stem}.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=SCALING_FIELDS)
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    _plot_scaling(rows, out, stem)
+    return rows
+
+
+def _plot_scaling(rows: list[dict[str, Any]], out: Path, stem: str) -> None:
+    from matplotlib.figure import Figure  # no pyplot: no global figure state
+
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2)
+    for T in sorted({r["t_max"] for r in rows}):
+        sel = [r for r in rows if r["t_max"] == T]
+        S = [r["n_states"] for r in sel]
+        ax1.plot(S, [math.log10(r["n_policies"]) for r in sel], "o-", label=f"Bob policies, T_max={T}")
+        ok = [r for r in sel if r["explicit_entries_log10"] is not None]
+        ax1.plot([r["n_states"] for r in ok], [r["explicit_entries_log10"] for r in ok], "s--",
+                 label=f"explicit matrix entries, T_max={T}")
+        ax1.plot([r["n_states"] for r in ok],
+                 [math.log10(r["compact_variables"] * r["compact_constraints"]) for r in ok],
+                 "^:", label=f"compact LP vars x cons, T_max={T}")
+        c = [r for r in sel if r["compact_time_s"] is not None]
+        ax2.plot([r["n_states"] for r in c], [r["tables_time_s"] + r["compact_time_s"] for r in c],
+                 "o-", label=f"compact (tables + LP), T_max={T}")
+        e = [r for r in sel if r["explicit_time_s"] is not None]
+        if e:
+            ax2.plot([r["n_states"] for r in e], [r["explicit_time_s"] for r in e], "s--",
+                     label=f"explicit (Dantzig), T_max={T}")
+        h = [r for r in sel if r["entropy_time_s"] is not None]
+        if h:
+            ax2.plot([r["n_states"] for r in h], [r["entropy_time_s"] for r in h], "^:",
+                     label=f"entropy (exp cone), T_max={T}")
+    ax1.set_xlabel("|S|")
+    ax1.set_ylabel("log10 size")
+    ax1.set_title("Problem size (Theorem 1: T_max^|S| policies)")
+    ax1.legend(fontsize=7)
+    ax2.set_yscale("log")
+    ax2.set_xlabel("|S|")
+    ax2.set_ylabel("wall time [s]")
+    ax2.set_title("Exact solve time")
+    ax2.legend(fontsize=7)
+    fig.savefig(out / f"{stem}.png", dpi=130)
+    fig.savefig(out / f"{stem}.pdf")

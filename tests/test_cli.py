@@ -1,0 +1,109 @@
+"""The command line: JSON outputs, one-line errors, user chains."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from goeformal.cli import main
+
+
+def run(capsys, *args):
+    rc = main(list(args))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_chain_json(capsys):
+    rc, out, err = run(capsys, "chain", "--theta", "32", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    for k in ("stationary", "stationary_entropy", "period", "irreducible", "mixing_time"):
+        assert k in d
+    assert len(d["stationary"]) == 30 and abs(sum(d["stationary"]) - 1) < 1e-12
+
+
+def test_schedule_json(capsys):
+    rc, out, _ = run(capsys, "schedule", "--theta", "32", "--beta", "1", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert len(d["sigma"]) == 30 and all(1 <= s <= 10 for s in d["sigma"])
+    for k in ("transmission_rate", "entropy_tau", "pp_period"):
+        assert k in d
+    assert set(d["expected_reward"]) >= {"mpi", "pp"}
+
+
+def test_leakage_json(capsys):
+    rc, out, _ = run(capsys, "leakage", "--theta", "32", "--beta", "1", "--D", "5",
+                     "--policy", "pp", "--steps", "50", "--seed", "0", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    for k in ("mean_leakage", "max_leakage", "eve_accuracy", "bob_accuracy", "mean_reward"):
+        assert k in d
+    assert len(d["leakage"]) == 50
+    assert abs(d["max_leakage"]) < 1e-9  # PP from μ0 = μ leaks nothing
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("schedule", "--beta", "-1"), "beta"),
+        (("schedule", "--gamma", "1.0"), "gamma"),
+        (("schedule", "--tmax", "0"), "t_max"),
+        (("chain", "--theta", "0"), "theta"),
+        (("leakage", "--D", "-2"), "D"),
+        (("leakage", "--steps", "0"), "n_steps"),
+        (("schedule", "--bogus"), "bogus"),
+        (("schedule", "--beta", "x"), "beta"),
+        (("chain", "--chain", "/nonexistent.json"), "nonexistent"),
+    ],
+)
+def test_bad_arguments_give_one_line(capsys, args, needle):
+    rc, out, err = run(capsys, *args)
+    assert rc != 0
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0]
+
+
+def test_user_chain_json_and_npy(tmp_path, capsys):
+    P = [[0.9, 0.1, 0.0], [0.0, 0.5, 0.5], [0.3, 0.0, 0.7]]
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps({"P": P, "mu0": [1, 0, 0]}))
+    rc, out, _ = run(capsys, "schedule", "--chain", str(f), "--tmax", "3", "--json")
+    assert rc == 0 and len(json.loads(out)["sigma"]) == 3
+    g = tmp_path / "c.npy"
+    np.save(g, np.array(P))
+    rc, out, _ = run(capsys, "chain", "--chain", str(g), "--json")
+    assert rc == 0 and json.loads(out)["irreducible"] is True
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps([[0.5, 0.6], [0.5, 0.5]]))
+    rc, out, err = run(capsys, "chain", "--chain", str(bad))
+    assert rc == 1 and "row-stochastic" in err
+
+
+def test_console_script_json_is_clean():
+    """The installed entry point prints only JSON on stdout."""
+    res = subprocess.run(
+        [sys.executable, "-m", "goeformal.cli", "schedule", "--states", "8", "--json"],
+        capture_output=True, text=True, check=True,
+    )
+    json.loads(res.stdout)
+
+
+def test_reproduce_quick_writes_all_outputs(tmp_path, capsys):
+    # a tiny grid through the real command would take ~15 s; the API tests cover the
+    # tables, here we check the command end to end once in quick mode
+    rc, out, err = run(capsys, "reproduce", "--quick", "--out", str(tmp_path), "--json")
+    assert rc == 0
+    summary = json.loads(out)
+    for name in ("fig2_schedule", "fig3_leakage_episode", "fig4_pp_grid", "fig5_mpi_grid",
+                 "fig6_ade_grid", "fig7_delay"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 0
+        assert (tmp_path / f"{name}.pdf").stat().st_size > 0
+    assert not list(tmp_path.glob("*.tmp*"))
+    assert summary["grid_mean"]["pp"]["mean_leakage"] < 1e-9
