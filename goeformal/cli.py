@@ -14,7 +14,7 @@ import os
 import sys
 import time
 from contextlib import contextmanager
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -39,22 +39,22 @@ app = typer.Typer(
 )
 
 
-class Reading(str, Enum):
+class Reading(StrEnum):
     printed = "printed"
     inverse = "inverse"
 
 
-class PolicyOpt(str, Enum):
+class PolicyOpt(StrEnum):
     mpi = "mpi"
     pp = "pp"
 
 
-class MethodOpt(str, Enum):
+class MethodOpt(StrEnum):
     exact = "exact"
     paper = "paper"
 
 
-class EveOpt(str, Enum):
+class EveOpt(StrEnum):
     naive = "naive"
     aware = "aware"
 
@@ -207,7 +207,7 @@ def _write_csv(rows: list[dict], path: Path) -> None:
 
 
 @contextmanager
-def _progress(total: int, enabled: bool):  # noqa: ANN202
+def _progress(total: int, enabled: bool):
     if not enabled:
         yield lambda k: None
         return

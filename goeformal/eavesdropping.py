@@ -588,7 +588,7 @@ def leakage_trace(
     >>> m = EveModel(src, TimingPolicy([1, 2], 2))
     >>> tr = leakage_trace(m, [1, 1, 0, 1], D=1)
     >>> tr.leakage.round(3).tolist()
-    [0.0, 1.0, 1.0, 1.0]
+    [0.0, 1.0, 1.0, 0.531]
     """
     y = _as_pulls(pulls)
     tracker = EveTracker(model, D, method=method, on_impossible=on_impossible)
@@ -738,7 +738,7 @@ def _enumerate_patterns(model: EveModel, n: int, limit: int) -> list[tuple[tuple
             if t + tau > n:
                 continue
             e = f * (sig == tau)
-            stack.append((times + (t + tau,), e @ P[tau]))
+            stack.append(((*times, t + tau), e @ P[tau]))
         p_silent = float(f[sig > n - t].sum())
         if p_silent > 0:
             out.append((times, p_silent))

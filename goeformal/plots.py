@@ -15,7 +15,7 @@ import numpy as np
 __all__ = ["plot_delay", "plot_figure2", "plot_figure3", "plot_grid"]
 
 
-def _plt():  # noqa: ANN202 - matplotlib is an optional dependency (cli extra)
+def _plt():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -24,7 +24,7 @@ def _plt():  # noqa: ANN202 - matplotlib is an optional dependency (cli extra)
     return plt
 
 
-def _save(fig, out: Path, stem: str) -> Path:  # noqa: ANN001
+def _save(fig, out: Path, stem: str) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     png = out / f"{stem}.png"
     for path in (png, out / f"{stem}.pdf"):
@@ -44,7 +44,7 @@ def _matrix(rows: Sequence[dict], key: str) -> tuple[np.ndarray, list[float], li
     return M, xs, ys
 
 
-def _heat(ax, rows: Sequence[dict], key: str, label: str, vmax: float = 1.0) -> None:  # noqa: ANN001
+def _heat(ax, rows: Sequence[dict], key: str, label: str, vmax: float = 1.0) -> None:
     M, xs, ys = _matrix(rows, key)
     im = ax.imshow(M, origin="lower", aspect="auto", vmin=0.0, vmax=vmax, cmap="plasma",
                    extent=(xs[0] - 0.1, xs[-1] + 0.1, ys[0] - 0.5, ys[-1] + 0.5))

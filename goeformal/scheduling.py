@@ -293,7 +293,7 @@ def solve_mpi(
     threshold = tol * (1.0 - g) / g if g > 0 else tol
     converged = False
     it = 0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 - `it` is reported after the loop
         U, pull = problem.bellman(V)
         diff = U - V
         span = float(diff.max() - diff.min())

@@ -19,7 +19,7 @@ def run(capsys, *args):
 
 
 def test_chain_json(capsys):
-    rc, out, err = run(capsys, "chain", "--theta", "32", "--json")
+    rc, out, _err = run(capsys, "chain", "--theta", "32", "--json")
     assert rc == 0
     d = json.loads(out)
     for k in ("stationary", "stationary_entropy", "period", "irreducible", "mixing_time"):
@@ -98,7 +98,7 @@ def test_console_script_json_is_clean():
 def test_reproduce_quick_writes_all_outputs(tmp_path, capsys):
     # a tiny grid through the real command would take ~15 s; the API tests cover the
     # tables, here we check the command end to end once in quick mode
-    rc, out, err = run(capsys, "reproduce", "--quick", "--out", str(tmp_path), "--json")
+    rc, out, _err = run(capsys, "reproduce", "--quick", "--out", str(tmp_path), "--json")
     assert rc == 0
     summary = json.loads(out)
     for name in ("fig2_schedule", "fig3_leakage_episode", "fig4_pp_grid", "fig5_mpi_grid",
