@@ -452,6 +452,7 @@ def policy_metrics(problem: SchedulingProblem, policy: TimingPolicy) -> PolicyMe
     start = np.asarray(problem.source.mu0)
     nu = _epoch_law(Q, start)
     tau_law = np.bincount(sig - 1, weights=nu, minlength=problem.t_max)
+    tau_law /= tau_law.sum()  # exact normalisation: H(τ) = 0 exactly for periodic policies
     cum = np.concatenate([np.zeros((n, 1)), np.cumsum(problem.map_reward, axis=1)], axis=1)
     wait_sum = cum[np.arange(n), sig - 1]  # sum_{Δ<σ} m(s, Δ)
     den = sig.astype(float)
