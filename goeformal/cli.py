@@ -220,71 +220,136 @@ def _progress(total: int, enabled: bool):
         yield lambda k: p.advance(task, k)
 
 
+Quick = Annotated[bool, typer.Option("--quick", help="2 episodes x 100 steps (< 1 min).")]
+Out = Annotated[Path, typer.Option(help="Output folder.")]
+Jobs = Annotated[int, typer.Option(help="Worker processes.")]
+Seed = Annotated[int, typer.Option(help="Root seed.")]
+EveArg = Annotated[EveOpt, typer.Option(help="Eve's model of ADE.")]
+MethodArg = Annotated[MethodOpt, typer.Option(help="Eve's smoother.")]
+BackendArg = Annotated[str, typer.Option(help="local or dask.")]
+SchedulerArg = Annotated[str | None, typer.Option(help="Dask scheduler address.")]
+FIGURES = ("2", "3", "4-6", "7")
+
+
+def _make_figures(
+    which: tuple[str, ...], *, quick: bool, out: Path, jobs: int, seed: int,
+    theta_reading: Reading, gamma: float, eve: EveOpt, method: MethodOpt, backend: str,
+    scheduler: str | None, chain: Path | None, show_progress: bool,
+) -> dict[str, Any]:
+    from goeformal import experiments as ex
+    from goeformal import plots
+
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
+    if chain is not None and ({"2", "4-6"} & set(which)):
+        raise ValueError("chain: Figs. 2 and 4-6 sweep θ of the paper's chain; use --chain "
+                         "with 'figure 3' or 'figure 7'")
+    n_ep, n_steps = (2, 100) if quick else (10, 200)
+    base = ex.Setting(theta_reading=theta_reading.value, gamma=gamma, eve=eve.value,
+                      method=method.value, chain=None if chain is None else str(chain))
+    t0 = time.perf_counter()
+    summary: dict[str, Any] = {"quick": quick, "n_episodes": n_ep, "n_steps": n_steps,
+                               "setting": ex.setting_dict(base), "figures": []}
+    figs: list[Path] = summary["figures"]
+    if "2" in which:
+        fig2 = ex.figure2_table(base=base)
+        _write_csv(fig2, out / "fig2_schedule.csv")
+        figs.append(plots.plot_figure2(fig2, out))
+    if "3" in which:
+        fig3 = ex.figure3_table(base, n_steps=200, seed=seed)
+        _write_csv(fig3, out / "fig3_leakage_episode.csv")
+        figs.append(plots.plot_figure3(fig3, out, base.l_min, base.l_max))
+    total = n_ep * ((3 * len(ex.THETAS) * len(ex.BETAS) if "4-6" in which else 0)
+                    + (12 if "7" in which else 0))
+    opts = {"jobs": jobs, "backend": backend, "scheduler": scheduler}
+    with _progress(total, show_progress and total > 0) as adv:
+        if "4-6" in which:
+            grid = ex.grid_table(n_ep, n_steps, seed, base=base, progress=adv, **opts)
+            _write_csv(grid, out / "fig4-6_grid.csv")
+            figs += [plots.plot_grid(grid, out, pol, k)
+                     for pol, k in (("pp", 4), ("mpi", 5), ("ade", 6))]
+            summary["grid_mean"] = {
+                p: {k: float(np.mean([r[k] for r in grid if r["policy"] == p]))
+                    for k in ("mean_leakage", "mean_reward", "bob_accuracy", "eve_accuracy")}
+                for p in ("pp", "mpi", "ade")
+            }
+        if "7" in which:
+            fig7 = ex.fig7_table(n_ep, n_steps, seed, base=base, progress=adv, **opts)
+            _write_csv(fig7, out / "fig7_delay.csv")
+            figs.append(plots.plot_delay(fig7, out))
+            summary["fig7"] = [
+                {k: r[k] for k in ("policy", "D", "mean_leakage", "mean_leakage_std",
+                                   "mean_reward", "mean_reward_std")} for r in fig7
+            ]
+    summary["figures"] = [str(p) for p in figs]
+    summary["wall_time_s"] = time.perf_counter() - t0
+    return summary
+
+
+def _finish(summary: dict[str, Any], out: Path, name: str, json_out: bool) -> None:
+    tmp = out / f"{name}.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2))
+    os.replace(tmp, out / f"{name}.json")
+    if json_out:
+        _emit(summary, True)
+    else:
+        print(f"wrote {len(summary['figures'])} figures and their tables to {out}/ in "
+              f"{summary['wall_time_s']:.1f} s", file=sys.stderr)
+
+
 @app.command()
 def reproduce(
-    quick: Annotated[bool, typer.Option("--quick", help="Few short episodes (< 1 min).")] = False,
-    out: Annotated[Path, typer.Option(help="Output folder.")] = Path("results"),
-    jobs: Annotated[int, typer.Option(help="Worker processes.")] = 1,
-    seed: Annotated[int, typer.Option(help="Root seed.")] = 0,
+    quick: Quick = False,
+    out: Out = Path("results"),
+    jobs: Jobs = 1,
+    seed: Seed = 0,
     theta_reading: ThetaReadingOpt = Reading.inverse,
     gamma: Gamma = DEFAULT_GAMMA,
-    eve: Annotated[EveOpt, typer.Option(help="Eve's model of ADE.")] = EveOpt.naive,
-    method: Annotated[MethodOpt, typer.Option(help="Eve's smoother.")] = MethodOpt.exact,
-    backend: Annotated[str, typer.Option(help="local or dask.")] = "local",
-    scheduler: Annotated[str | None, typer.Option(help="Dask scheduler address.")] = None,
+    eve: EveArg = EveOpt.naive,
+    method: MethodArg = MethodOpt.exact,
+    backend: BackendArg = "local",
+    scheduler: SchedulerArg = None,
+    chain: ChainPath = None,
     json_out: Json = False,
 ) -> None:
     """Reproduce Figs. 2–7 of the paper: CSV tables and PNG/PDF figures in OUT.
 
     The default θ reading is ``inverse`` (exponent 1/θ), the one the paper's figures were
-    made with (docs/reproduction.md)."""
-    from goeformal import experiments as ex
-    from goeformal import plots
+    made with (docs/reproduction.md). ``--chain`` is refused: the θ grid needs the
+    paper's chain (use ``figure 3`` / ``figure 7`` with your chain)."""
+    summary = _make_figures(
+        FIGURES, quick=quick, out=out, jobs=jobs, seed=seed, theta_reading=theta_reading,
+        gamma=gamma, eve=eve, method=method, backend=backend, scheduler=scheduler,
+        chain=chain, show_progress=not json_out,
+    )
+    _finish(summary, out, "summary", json_out)
 
-    n_ep, n_steps = (2, 100) if quick else (10, 200)
-    base = ex.Setting(theta_reading=theta_reading.value, gamma=gamma, eve=eve.value,
-                      method=method.value)
-    t0 = time.perf_counter()
-    fig2 = ex.figure2_table(base=base)
-    _write_csv(fig2, out / "fig2_schedule.csv")
-    fig3 = ex.figure3_table(base, n_steps=200, seed=seed)
-    _write_csv(fig3, out / "fig3_leakage_episode.csv")
-    total = 3 * len(ex.THETAS) * len(ex.BETAS) * n_ep + 12 * n_ep
-    with _progress(total, not json_out) as adv:
-        grid = ex.grid_table(n_ep, n_steps, seed, base=base, jobs=jobs, backend=backend,
-                             scheduler=scheduler, progress=adv)
-        fig7 = ex.fig7_table(n_ep, n_steps, seed, base=base, jobs=jobs, backend=backend,
-                             scheduler=scheduler, progress=adv)
-    _write_csv(grid, out / "fig4-6_grid.csv")
-    _write_csv(fig7, out / "fig7_delay.csv")
-    figs = [plots.plot_figure2(fig2, out), plots.plot_figure3(fig3, out, base.l_min, base.l_max)]
-    figs += [plots.plot_grid(grid, out, pol, k) for pol, k in (("pp", 4), ("mpi", 5), ("ade", 6))]
-    figs.append(plots.plot_delay(fig7, out))
 
-    def mean(pol: str, key: str) -> float:
-        return float(np.mean([r[key] for r in grid if r["policy"] == pol]))
-
-    summary = {
-        "quick": quick,
-        "n_episodes": n_ep,
-        "n_steps": n_steps,
-        "wall_time_s": time.perf_counter() - t0,
-        "setting": ex.setting_dict(base),
-        "grid_mean": {p: {k: mean(p, k) for k in ("mean_leakage", "mean_reward",
-                                                  "bob_accuracy", "eve_accuracy")}
-                      for p in ("pp", "mpi", "ade")},
-        "fig7": [{k: r[k] for k in ("policy", "D", "mean_leakage", "mean_leakage_std",
-                                    "mean_reward", "mean_reward_std")} for r in fig7],
-        "figures": [str(p) for p in figs],
-    }
-    tmp = out / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, out / "summary.json")
-    if json_out:
-        _emit(summary, True)
-    else:
-        print(f"wrote {len(figs)} figures and 4 tables to {out}/ in "
-              f"{summary['wall_time_s']:.1f} s", file=sys.stderr)
+@app.command()
+def figure(
+    which: Annotated[str, typer.Argument(help="2, 3, 4-6 or 7.")],
+    quick: Quick = False,
+    out: Out = Path("results"),
+    jobs: Jobs = 1,
+    seed: Seed = 0,
+    theta_reading: ThetaReadingOpt = Reading.inverse,
+    gamma: Gamma = DEFAULT_GAMMA,
+    eve: EveArg = EveOpt.naive,
+    method: MethodArg = MethodOpt.exact,
+    backend: BackendArg = "local",
+    scheduler: SchedulerArg = None,
+    chain: ChainPath = None,
+    json_out: Json = False,
+) -> None:
+    """One of the paper's figures (CSV + PNG/PDF in OUT): 2, 3, 4-6 or 7."""
+    if which not in FIGURES:
+        raise ValueError(f"which must be one of {', '.join(FIGURES)}, got {which!r}")
+    summary = _make_figures(
+        (which,), quick=quick, out=out, jobs=jobs, seed=seed, theta_reading=theta_reading,
+        gamma=gamma, eve=eve, method=method, backend=backend, scheduler=scheduler,
+        chain=chain, show_progress=not json_out,
+    )
+    _finish(summary, out, f"figure{which}", json_out)
 
 
 # --------------------------------------------------------------------------- entry point

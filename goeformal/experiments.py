@@ -189,6 +189,9 @@ class Setting:
     l_max: float = 0.6
     eve: EveKind = "naive"
     method: Method = "exact"
+    #: A user's chain file (``MarkovSource.from_file``) instead of the paper's chain;
+    #: ``theta``, ``n_states`` and ``theta_reading`` are then ignored.
+    chain: str | None = None
 
 
 @dataclass(frozen=True)
@@ -204,7 +207,10 @@ class Config:
 def _build(setting: Setting) -> tuple[MarkovSource, TimingPolicy, TimingPolicy]:
     # Pure function of a frozen setting; the cache only saves re-solving the MDP for
     # every episode of the same configuration.
-    src = paper_chain(setting.n_states, setting.theta, theta_reading=setting.theta_reading)
+    if setting.chain is not None:
+        src = MarkovSource.from_file(setting.chain)
+    else:
+        src = paper_chain(setting.n_states, setting.theta, theta_reading=setting.theta_reading)
     prob = SchedulingProblem(src, setting.beta, setting.gamma, setting.t_max)
     mpi = solve_mpi(prob).policy
     pp, _ = best_periodic(prob)

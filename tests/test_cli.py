@@ -107,3 +107,29 @@ def test_reproduce_quick_writes_all_outputs(tmp_path, capsys):
         assert (tmp_path / f"{name}.pdf").stat().st_size > 0
     assert not list(tmp_path.glob("*.tmp*"))
     assert summary["grid_mean"]["pp"]["mean_leakage"] < 1e-9
+
+
+def test_figure_subcommand_writes_csv_and_figures(tmp_path, capsys):
+    P = [[0.8, 0.2, 0.0], [0.0, 0.7, 0.3], [0.4, 0.0, 0.6]]
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps({"P": P}))
+    rc, out, _ = run(capsys, "figure", "7", "--quick", "--chain", str(f), "--out",
+                     str(tmp_path / "o"), "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert {r["D"] for r in d["fig7"]} == {1, 5, 10, 15}
+    assert (tmp_path / "o" / "fig7_delay.csv").is_file()
+    assert (tmp_path / "o" / "fig7_delay.pdf").is_file()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("figure", "9"), "which"),
+        (("reproduce", "--chain", "x.json"), "chain"),
+        (("figure", "3", "--seed", "-1"), "seed"),
+    ],
+)
+def test_figure_bad_arguments(capsys, args, needle):
+    rc, out, err = run(capsys, *args)
+    assert rc != 0 and out == "" and needle in err and len(err.strip().splitlines()) == 1
