@@ -25,7 +25,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Literal
 
@@ -47,6 +47,7 @@ __all__ = [
     "SmoothingResult",
     "brute_force_leakage",
     "brute_force_posteriors",
+    "iter_leakage",
     "leakage_distribution",
     "leakage_from_beliefs",
     "leakage_trace",
@@ -470,6 +471,7 @@ class EveTracker:
         K = len(eps) - 1
         lo = n - D
         P = self._P
+        M = self.n_modes
         if self.method == "paper":
             return self._beliefs_paper(eps, out, lo)
         # epoch K: m in [t_K, n], φ ∝ sum_ξ (f_K * mask_K)[ξ] @ P^ℓ
@@ -486,15 +488,18 @@ class EveTracker:
             ep, nxt = eps[k], eps[k + 1]
             tau = int(ep.tau_next)  # type: ignore[arg-type]
             e = self._mask(ep, None)
-            # b̃[ξ, s''] = b_{k+1}[mode_{k+1}(ξ, s''), s'']
-            btil = np.take_along_axis(b, nxt.mode_map, axis=0)
+            # b̃[ξ, s''] = b_{k+1}[mode_{k+1}(ξ, s''), s''] (b itself with one mode)
+            btil = b if M == 1 else np.take_along_axis(b, nxt.mode_map, axis=0)
             m0 = max(ep.t, lo)
             if m0 < nxt.t:
                 ells = np.arange(m0 - ep.t, tau)
                 fe = ep.f * e  # (M, S)
-                left = np.einsum("ms,lsx->mlx", fe, P[ells])  # (M, L, S)
-                right = np.einsum("lxy,my->mlx", P[tau - ells], btil)  # (M, L, S)
-                rows = (left * right).sum(axis=0)
+                if M == 1:
+                    rows = (fe[0] @ P[ells]) * (P[tau - ells] @ btil[0])  # (L, S)
+                else:
+                    left = np.einsum("ms,lsx->mlx", fe, P[ells])  # (M, L, S)
+                    right = np.einsum("lxy,my->mlx", P[tau - ells], btil)  # (M, L, S)
+                    rows = (left * right).sum(axis=0)
                 out[n - (ep.t + ells)] = rows / rows.sum(axis=1, keepdims=True)
             b = e * (btil @ P[tau].T)
             b /= b.max()
@@ -558,13 +563,42 @@ class LeakageTrace:
     method: str
 
 
-def _iter_tracker(
-    tracker: EveTracker, pulls: NDArray[np.bool_]
-) -> Iterator[NDArray[np.float64]]:
-    yield tracker.beliefs()
-    for y in pulls[1:]:
+def iter_leakage(
+    model: EveModel,
+    pulls: Iterable[bool],
+    D: int,
+    *,
+    method: Method = "exact",
+    on_impossible: OnImpossible = "raise",
+) -> Iterator[tuple[float, int]]:
+    """Stream ``(L_E(n; D), guess)`` for ``n = 0, 1, ...`` from an iterable of pulls.
+
+    ``guess`` is Eve's MAP guess of ``s(n - D)`` (``-1`` while ``n < D``). Memory is
+    bounded in ``D``, ``|S|`` and ``t_max`` whatever the length of ``pulls``, which may be
+    a generator (e.g. a 10^6-step episode never held in memory).
+    """
+    it = iter(pulls)
+    try:
+        first = next(it)
+    except StopIteration:
+        raise ValueError("pulls must be non-empty") from None
+    if not first:
+        raise ValueError("pulls[0] must be True: by convention Bob pulls at step 0")
+    tracker = EveTracker(model, D, method=method, on_impossible=on_impossible)
+    H = model.mu_entropy
+    D = tracker.D
+    n = 0
+    while True:
+        bel = tracker.beliefs()
+        yield leakage_from_beliefs(bel, H), (int(np.argmax(bel[D])) if n >= D else -1)
+        try:
+            y = next(it)
+        except StopIteration:
+            return
+        if y not in (0, 1, True, False):
+            raise ValueError(f"pulls must hold booleans or 0/1, found {y!r} at step {n + 1}")
         tracker.observe(bool(y))
-        yield tracker.beliefs()
+        n += 1
 
 
 def leakage_trace(
@@ -596,7 +630,10 @@ def leakage_trace(
     N = y.size
     L = np.empty(N)
     guess = np.full(N, -1, dtype=np.int64)
-    for n, bel in enumerate(_iter_tracker(tracker, y)):
+    for n in range(N):
+        if n > 0:
+            tracker.observe(bool(y[n]))
+        bel = tracker.beliefs()
         L[n] = leakage_from_beliefs(bel, H)
         if n >= tracker.D:
             guess[n - tracker.D] = int(np.argmax(bel[tracker.D]))
