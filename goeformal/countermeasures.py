@@ -25,6 +25,7 @@ paper leaves open). Two Eve models:
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -36,7 +37,7 @@ from goeformal.chains import MarkovSource
 from goeformal.eavesdropping import EveModel, EveTracker, Method
 from goeformal.scheduling import TimingPolicy
 
-__all__ = ["ADE", "EveKind", "ade_rule", "make_eve_tracker", "predict_leakage"]
+__all__ = ["ADE", "EveKind", "ade_chooser", "ade_rule", "make_eve_tracker", "predict_leakage"]
 
 EveKind = Literal["naive", "aware"]
 
@@ -167,3 +168,29 @@ def make_eve_tracker(
         return bob.mode_map(tr), tables
 
     return EveTracker(model, D, method=method, on_impossible="raise", dynamics=dynamics, n_modes=2)
+
+
+def ade_chooser(source: MarkovSource, ade: ADE) -> Callable[[Sequence[int], Sequence[int]], int]:
+    """ADE as a history-dependent strategy: ``chooser(pull_times, received_states)``
+    returns the next interval, replaying Alg. 1 (and Eve's public belief) on the history.
+
+    Used to evaluate ADE exactly by enumeration (``goeformal.game``); the replay makes it
+    a pure function of the history.
+    """
+
+    def chooser(pull_times: Sequence[int], states: Sequence[int]) -> int:
+        if len(pull_times) != len(states) or not pull_times or pull_times[0] != 0:
+            raise ValueError("pull_times and states must be equally long and start at step 0")
+        tracker = make_eve_tracker(source, ade, ade.D, method=ade.method)
+        tables = ade.tables()
+        xi = 0
+        for k, (t, s) in enumerate(zip(pull_times, states, strict=True)):
+            if k > 0:
+                for _ in range(t - pull_times[k - 1] - 1):
+                    tracker.observe(False)
+                tracker.observe(True)
+            mm = ade.mode_map(tracker) if ade.eve == "naive" else tracker.last_mode_map
+            xi = int(mm[xi, s])
+        return int(tables[xi, states[-1]])
+
+    return chooser

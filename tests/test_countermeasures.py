@@ -111,3 +111,16 @@ def test_make_eve_tracker_rejects_unknown_bob():
     src, _ = _tiny(0)
     with pytest.raises(ValueError, match="bob"):
         make_eve_tracker(src, "mpi", 3)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("eve", ["naive", "aware"])
+def test_ade_chooser_replays_the_simulator(eve):
+    src, pol = _tiny(2)
+    ade = ADE(pol, period=2, l_min=0.4, l_max=0.6, D=3, eve=eve)
+    from goeformal.countermeasures import ade_chooser
+
+    choose = ade_chooser(src, ade)
+    ep = simulate(src, ade, 30, np.random.default_rng(9), beta=0.5, D=3)
+    t = np.flatnonzero(ep.pulls)
+    for k in range(len(t) - 1):
+        assert choose(list(t[: k + 1]), list(ep.states[t[: k + 1]])) == t[k + 1] - t[k]
