@@ -47,6 +47,12 @@ __all__ = [
 
 _LN2 = math.log(2.0)
 _ENTROPY_SOLVERS = ("CLARABEL", "SCS")
+#: Interior-point tolerances tighter than the defaults (1e-8): the certificate's upper bound
+#: is first-order in the error of x*, so x* must be accurate to ~1e-7 for a 1e-6 gap.
+_SOLVER_OPTIONS: dict[str, dict[str, float]] = {
+    "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+    "SCS": {"eps_abs": 1e-9, "eps_rel": 1e-9},
+}
 
 
 def _xlog2x(v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -163,20 +169,72 @@ def solve_entropy_game(
     if eps > 0 and live.size:
         obj = obj - (eps / _LN2) * cp.sum(cp.rel_entr(J, m))
     prob = cp.Problem(cp.Maximize(obj), [cp.sum(x) == 1])
-    status = _solve(prob, solver)
+    status = _solve(prob, solver, **_SOLVER_OPTIONS[solver])
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or x.value is None:
         raise RuntimeError(f"entropy program not solved: status {status}")
     xs = np.clip(np.asarray(x.value, dtype=float), 0.0, None)
     xs /= xs.sum()
     primal = float(prob.value)
-    lower = entropy_guarantee(tab, xs)
+    candidates = [xs]
+    if eps > 0:
+        polished = _newton_polish(tab, xs)
+        if polished is not None:
+            candidates.append(polished)
+    # Every candidate x gives a valid lower bound f(x), every forecast a valid upper bound.
+    lowers = [entropy_guarantee(tab, c) for c in candidates]
+    best_x = candidates[int(np.argmax(lowers))]
+    lower = max(lowers)
     uniform = np.full(B, 1.0 / B)
     best_q, upper = None, math.inf
-    for eta in (0.0, 1e-14, 1e-12, 1e-10, 1e-8, 1e-6):
-        q = posterior_forecast(tab, (1.0 - eta) * xs + eta * uniform)
-        ub = float(entropy_payoff_against(tab, q).max())
-        if best_q is None or ub < upper:
-            best_q, upper = q, ub
+    for c in candidates:
+        for eta in (0.0, 1e-14, 1e-12, 1e-10, 1e-8, 1e-6):
+            q = posterior_forecast(tab, (1.0 - eta) * c + eta * uniform)
+            ub = float(entropy_payoff_against(tab, q).max())
+            if best_q is None or ub < upper:
+                best_q, upper = q, ub
     assert best_q is not None
-    cert = _make_certificate(primal, primal, upper, lower, upper, tol)
-    return EntropyEquilibrium(primal, xs, best_q, cert, tab, solver, status)
+    cert = _make_certificate(lower, primal, upper, lower, upper, tol)
+    return EntropyEquilibrium(lower, best_x, best_q, cert, tab, solver, status)
+
+
+def _newton_polish(
+    tab: GameTables, x: NDArray[np.float64], *, support_tol: float = 1e-7, iters: int = 30
+) -> NDArray[np.float64] | None:
+    """Refine the interior-point solution by Newton's method on the KKT system of
+    ``max f`` restricted to the support ``A = {x > support_tol}`` and ``sum x_A = 1``:
+    gradient ``g_a = u_H(a, posterior(x))`` (module docstring) and Hessian
+    ``(ε / ln 2) sum_i (m_a m_b / m - sum_s W_a W_b / J)``. Converges quadratically when
+    the support is right; returns ``None`` if a step would leave the simplex."""
+    A = np.flatnonzero(x > support_tol)
+    if A.size < 2:
+        return None
+    W = tab.flat_joint[A]  # (a, K, S)
+    Wm = W.sum(axis=2)
+    scale = tab.game.epsilon / _LN2
+    xa = x[A] / x[A].sum()
+    full = np.zeros_like(x)
+    for _ in range(iters):
+        full[:] = 0.0
+        full[A] = xa
+        g = entropy_payoff_against(tab, posterior_forecast(tab, full))[A]
+        if g.max() - g.min() < 1e-13:
+            break
+        J = np.einsum("a,aks->ks", xa, W)
+        m = J.sum(axis=1)
+        invJ = np.where(J > 0, 1.0 / np.where(J > 0, J, 1.0), 0.0)
+        invm = np.where(m > 0, 1.0 / np.where(m > 0, m, 1.0), 0.0)
+        H = scale * (np.einsum("ak,bk,k->ab", Wm, Wm, invm)
+                     - np.einsum("aks,bks,ks->ab", W, W, invJ))
+        n = A.size
+        KKT = np.zeros((n + 1, n + 1))
+        KKT[:n, :n] = H
+        KKT[:n, n] = KKT[n, :n] = 1.0
+        rhs = np.concatenate([-g, [0.0]])
+        step = np.linalg.lstsq(KKT, rhs, rcond=None)[0][:n]
+        new = xa + step
+        if new.min() < 0:
+            return None
+        xa = new / new.sum()
+    full[:] = 0.0
+    full[A] = xa
+    return full.copy()

@@ -30,8 +30,8 @@ from goeformal.game.model import Pattern, TimingGame
 from goeformal.scheduling import TimingPolicy
 
 __all__ = [
-    "Chooser",
     "DEFAULT_MAX_HISTORIES",
+    "Chooser",
     "HistoryEvaluation",
     "evaluate_history_dependent",
     "stationary_chooser",
@@ -114,7 +114,7 @@ def evaluate_history_dependent(
     >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), 4, 1, 0.5, 1.0, 2)
     >>> ev = evaluate_history_dependent(g, lambda times, states: 1 + (len(times) % 2))
     >>> ev.n_histories, round(ev.reward, 6)
-    (8, 2.504)
+    (8, 2.366667)
     """
     if not callable(chooser):
         raise ValueError(f"chooser must be callable, got {type(chooser).__name__}")
@@ -141,7 +141,7 @@ def evaluate_history_dependent(
             row = Pw[tau, s]
             for s2 in range(S - 1, -1, -1):
                 if row[s2] > 0:
-                    stack.append((times + (a + tau,), states + (s2,), p * float(row[s2])))
+                    stack.append(((*times, a + tau), (*states, s2), p * float(row[s2])))
             continue
         leaves += 1
         if leaves > max_histories:

@@ -23,6 +23,7 @@ alone (no trust in the solver): Bob's guarantee ``min_g u(x, g)``, Eve's guarant
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -75,11 +76,15 @@ def _check_solver(solver: str, allowed: tuple[str, ...] = _LP_SOLVERS) -> str:
     return solver
 
 
-def _solve(problem: cp.Problem, solver: str) -> str:
-    """Solve quietly (HiGHS prints a banner to fd 1 even with ``verbose=False``)."""
-    with quiet_stdout():
+def _solve(problem: cp.Problem, solver: str, **options: float) -> str:
+    """Solve quietly (HiGHS prints a banner to fd 1 even with ``verbose=False``).
+
+    cvxpy's "solution may be inaccurate" warning is silenced: every result is judged by
+    its own certificate instead."""
+    with quiet_stdout(), warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate")
         try:
-            problem.solve(solver=solver, verbose=False)
+            problem.solve(solver=solver, verbose=False, **options)
         except cp.error.SolverError as exc:
             return f"solver_error: {exc}"
     return str(problem.status)

@@ -331,7 +331,7 @@ def game_tables(
         child = (prop[:, None] * emit[None, :, None, :]).reshape(-1, B, Z)
         keep = child.sum(axis=(1, 2)) > 0
         pats = [
-            p + (m,) if y else p for p in levels[-1] for y in (0, 1)
+            (*p, m) if y else p for p in levels[-1] for y in (0, 1)
         ]
         levels.append([p for p, k in zip(pats, keep, strict=True) if k])
         alphas.append(child[keep])

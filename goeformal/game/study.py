@@ -151,6 +151,7 @@ SCALING_FIELDS = (
     "compact_time_s",
     "compact_value",
     "compact_certified",
+    "compact_max_deviation_gain",
     "entropy_time_s",
     "entropy_value",
 )
@@ -218,7 +219,10 @@ def scaling_study(
             )
             eq, t_c = _timed(lambda tb=tab: solve_compact(tb))
             row.update(
-                compact_time_s=t_c, compact_value=eq.value, compact_certified=eq.certificate.passed
+                compact_time_s=t_c,
+                compact_value=eq.value,
+                compact_certified=eq.certificate.passed,
+                compact_max_deviation_gain=eq.certificate.max_deviation_gain,
             )
             row["explicit_solved"] = r * c <= max_entries
             if row["explicit_solved"]:
@@ -240,37 +244,40 @@ def scaling_study(
 def _plot_scaling(rows: list[dict[str, Any]], out: Path, stem: str) -> None:
     from matplotlib.figure import Figure  # no pyplot: no global figure state
 
-    fig = Figure(figsize=(10, 4), layout="constrained")
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
     ax1, ax2 = fig.subplots(1, 2)
-    for T in sorted({r["t_max"] for r in rows}):
+    for n, T in enumerate(sorted({r["t_max"] for r in rows})):
+        col = f"C{n}"
         sel = [r for r in rows if r["t_max"] == T]
-        S = [r["n_states"] for r in sel]
-        ax1.plot(S, [math.log10(r["n_policies"]) for r in sel], "o-", label=f"Bob policies, T_max={T}")
         ok = [r for r in sel if r["explicit_entries_log10"] is not None]
-        ax1.plot([r["n_states"] for r in ok], [r["explicit_entries_log10"] for r in ok], "s--",
-                 label=f"explicit matrix entries, T_max={T}")
+        ax1.plot([r["n_states"] for r in sel], [math.log10(r["n_policies"]) for r in sel],
+                 "o-", color=col, label=f"T_max={T}: Bob policies T_max^|S|")
+        ax1.plot([r["n_states"] for r in ok], [r["explicit_entries_log10"] for r in ok],
+                 "s--", color=col, label=f"T_max={T}: explicit matrix entries")
         ax1.plot([r["n_states"] for r in ok],
                  [math.log10(r["compact_variables"] * r["compact_constraints"]) for r in ok],
-                 "^:", label=f"compact LP vars x cons, T_max={T}")
-        c = [r for r in sel if r["compact_time_s"] is not None]
-        ax2.plot([r["n_states"] for r in c], [r["tables_time_s"] + r["compact_time_s"] for r in c],
-                 "o-", label=f"compact (tables + LP), T_max={T}")
-        e = [r for r in sel if r["explicit_time_s"] is not None]
-        if e:
-            ax2.plot([r["n_states"] for r in e], [r["explicit_time_s"] for r in e], "s--",
-                     label=f"explicit (Dantzig), T_max={T}")
-        h = [r for r in sel if r["entropy_time_s"] is not None]
-        if h:
-            ax2.plot([r["n_states"] for r in h], [r["entropy_time_s"] for r in h], "^:",
-                     label=f"entropy (exp cone), T_max={T}")
+                 "^:", color=col, label=f"T_max={T}: compact LP variables x constraints")
+        for key, style, name in (
+            ("explicit_time_s", "s--", "explicit (Dantzig)"),
+            ("compact_time_s", "o-", "compact LP (+ tables)"),
+            ("entropy_time_s", "^:", "entropy (exp cone)"),
+        ):
+            pts = [r for r in sel if r[key] is not None]
+            if not pts:
+                continue
+            extra = [r["tables_time_s"] if key == "compact_time_s" else 0.0 for r in pts]
+            ax2.plot([r["n_policies"] for r in pts],
+                     [r[key] + e for r, e in zip(pts, extra, strict=True)],
+                     style, color=col, label=f"T_max={T}: {name}")
     ax1.set_xlabel("|S|")
     ax1.set_ylabel("log10 size")
-    ax1.set_title("Problem size (Theorem 1: T_max^|S| policies)")
-    ax1.legend(fontsize=7)
+    ax1.set_title("Sizes (Theorem 1: Bob has T_max^|S| policies)")
+    ax1.legend(fontsize=6.5)
+    ax2.set_xscale("log")
     ax2.set_yscale("log")
-    ax2.set_xlabel("|S|")
+    ax2.set_xlabel("Bob's policies T_max^|S|")
     ax2.set_ylabel("wall time [s]")
-    ax2.set_title("Exact solve time")
-    ax2.legend(fontsize=7)
+    ax2.set_title("Exact solve time (certified)")
+    ax2.legend(fontsize=6.5)
     fig.savefig(out / f"{stem}.png", dpi=130)
     fig.savefig(out / f"{stem}.pdf")
