@@ -192,6 +192,56 @@ def leakage(
     _emit(out, json_out)
 
 
+class PayoffOpt(StrEnum):
+    accuracy = "accuracy"
+    entropy = "entropy"
+
+
+class GameMethodOpt(StrEnum):
+    compact = "compact"
+    explicit = "explicit"
+
+
+class SolverOpt(StrEnum):
+    HIGHS = "HIGHS"
+    CLARABEL = "CLARABEL"
+
+
+@app.command()
+def game(
+    states: States = 3,
+    theta: Theta = 32.0,
+    theta_reading: ThetaReadingOpt = Reading.printed,
+    beta: Beta = 1.0,
+    gamma: Gamma = DEFAULT_GAMMA,
+    tmax: Tmax = 3,
+    chain: ChainPath = None,
+    horizon: Annotated[int, typer.Option(help="Horizon N (steps 0..N-1).")] = 6,
+    D: Annotated[int, typer.Option("--D", help="Eve's delay D >= 0.")] = 1,
+    epsilon: Annotated[float, typer.Option(help="Weight ε >= 0 of Eve's score.")] = 1.0,
+    payoff: Annotated[PayoffOpt, typer.Option(help="Eve's score.")] = PayoffOpt.accuracy,
+    method: Annotated[GameMethodOpt, typer.Option(help="LP form.")] = GameMethodOpt.compact,
+    solver: Annotated[SolverOpt, typer.Option(help="LP solver.")] = SolverOpt.HIGHS,
+    l_min: Annotated[float, typer.Option(help="ADE's L_min.")] = 0.4,
+    l_max: Annotated[float, typer.Option(help="ADE's L_max.")] = 0.6,
+    eve: Annotated[EveOpt, typer.Option(help="Eve's model of ADE.")] = EveOpt.naive,
+    json_out: Json = False,
+) -> None:
+    """Exact equilibrium of the finite Bob–Eve game (Theorem 1) and the gaps of MPI, the
+    best PP, the best pure σ and ADE to its value (docs/game.md)."""
+    from goeformal.countermeasures import ADE, ade_chooser
+    from goeformal.game import TimingGame, benchmark
+
+    src = _source(states, theta, theta_reading, chain)
+    g = TimingGame(src, horizon, D, beta, epsilon, tmax)
+    prob = SchedulingProblem(src, beta, gamma, tmax)
+    ade = ADE(solve_mpi(prob).policy, int(best_periodic(prob)[0].sigma[0]), l_min, l_max, D,
+              eve.value)
+    res = benchmark(g, chooser=ade_chooser(src, ade), method=method.value, solver=solver.value,
+                    gamma=gamma, payoff=payoff.value)
+    _emit(res, json_out)
+
+
 # --------------------------------------------------------------------------- reproduce
 
 

@@ -133,3 +133,28 @@ def test_figure_subcommand_writes_csv_and_figures(tmp_path, capsys):
 def test_figure_bad_arguments(capsys, args, needle):
     rc, out, err = run(capsys, *args)
     assert rc != 0 and out == "" and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_game_json_keys_and_certificate(capsys):
+    rc, out, _ = run(capsys, "game", "--states", "3", "--tmax", "3", "--horizon", "6",
+                     "--D", "1", "--beta", "1", "--epsilon", "1", "--json")
+    assert rc == 0
+    d = json.loads(out)  # HiGHS's banner must not reach stdout
+    assert {"value", "bob_strategy", "certificate", "gaps", "ratios"} <= set(d)
+    assert set(d["certificate"]) >= {"primal", "dual", "max_deviation_gain"}
+    assert d["certificate"]["passed"] is True
+    for key in ("gaps", "ratios"):
+        assert set(d[key]) == {"mpi", "pp", "best_pure", "ade"}
+    # the best pure policy can never beat the value of the game over stationary σ
+    assert d["gaps"]["best_pure"] >= -1e-7
+    assert abs(sum(d["bob_strategy"].values()) - 1) < 1e-6
+
+
+def test_game_entropy_payoff_and_user_chain(tmp_path, capsys):
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps({"P": [[0.7, 0.3], [0.4, 0.6]]}))
+    rc, out, _ = run(capsys, "game", "--chain", str(f), "--tmax", "2", "--horizon", "4",
+                     "--payoff", "entropy", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert d["certificate"]["passed"] is True and d["game"]["payoff"] == "entropy"

@@ -13,7 +13,7 @@ import numpy as np
 
 from goeformal._validation import check_int, check_real
 from goeformal.chains import MarkovSource, random_ergodic
-from goeformal.game.entropy import solve_entropy_game
+from goeformal.game.entropy import entropy_guarantee, solve_entropy_game
 from goeformal.game.history import Chooser, evaluate_history_dependent
 from goeformal.game.lp import (
     DEFAULT_MAX_ENTRIES,
@@ -57,6 +57,7 @@ def benchmark(
     solver: LPSolver = "HIGHS",
     gamma: float = DEFAULT_GAMMA,
     tables: GameTables | None = None,
+    payoff: str = "accuracy",
 ) -> dict[str, Any]:
     """How far Bob's schedulers are from the game value (what each *guarantees* against
     an Eve who knows it and best-responds exactly).
@@ -66,6 +67,11 @@ def benchmark(
     (:func:`~goeformal.scheduling.best_periodic`), the best pure ``σ`` of the game, and
     optionally a history-dependent ``chooser`` (e.g. ADE) evaluated by
     :func:`~goeformal.game.evaluate_history_dependent`.
+
+    ``payoff="accuracy"`` is the game of correct guesses (LP, ``method`` and ``solver``
+    apply); ``payoff="entropy"`` the log-score game (:func:`solve_entropy_game`, conic
+    solver CLARABEL), where every scheduler's guarantee is its reward plus ε times Eve's
+    exact conditional entropy.
 
     Returns
     -------
@@ -80,9 +86,16 @@ def benchmark(
         negative.
     """
     check_real(gamma, "gamma", low=0.0, high=1.0, high_open=True)
+    if payoff not in ("accuracy", "entropy"):
+        raise ValueError(f"payoff must be 'accuracy' or 'entropy', got {payoff!r}")
     tab = game_tables(game) if tables is None else tables
-    eq = solve_equilibrium(game, method=method, solver=solver, tables=tab)  # type: ignore[arg-type]
-    pure = pure_guarantees(tab)
+    if payoff == "accuracy":
+        eq = solve_equilibrium(game, method=method, solver=solver, tables=tab)  # type: ignore[arg-type]
+        pure = pure_guarantees(tab)
+    else:
+        eq = solve_entropy_game(game, tables=tab)
+        B = len(tab.policies)
+        pure = np.array([entropy_guarantee(tab, np.eye(B)[i]) for i in range(B)])
     problem = SchedulingProblem(game.source, game.beta, gamma=gamma, t_max=game.t_max)
     mpi = solve_mpi(problem).policy
     pp = best_periodic(problem)[0]
@@ -94,7 +107,8 @@ def benchmark(
         "ade": None,
     }
     if chooser is not None:
-        guaranteed["ade"] = evaluate_history_dependent(game, chooser).guaranteed_payoff
+        ev = evaluate_history_dependent(game, chooser)
+        guaranteed["ade"] = ev.guaranteed_payoff if payoff == "accuracy" else ev.entropy_payoff
     v = eq.value
     gaps = {k: (None if g is None else v - g) for k, g in guaranteed.items()}
     ratios = {k: (None if g is None or not v > 0 else g / v) for k, g in guaranteed.items()}
@@ -127,6 +141,7 @@ def benchmark(
             "gamma": gamma,
             "method": eq.method,
             "solver": eq.solver,
+            "payoff": payoff,
         },
     }
 
