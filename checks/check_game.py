@@ -1,0 +1,164 @@
+"""The finite timing game (``goeformal.game``, Theorem 1; ``proofs/theorem1_dantzig.md``).
+
+Kept apart from the other checks: ``goeformal.game`` is developed separately, and this
+file only uses its public API (``TimingGame``, ``game_tables``, ``payoff_matrix_shape``,
+``solve_explicit``, ``solve_compact``). Its payoff tables are compared with a path
+enumeration written here, its two LPs with each other and with Bob's and Eve's
+guarantees recomputed here from those tables.
+
+The LP checks solve two LPs per example (~40 ms), so they run a fifth of the profile's
+examples (200 under ``ci``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from goeformal.chains import MarkovSource
+
+from . import strategies as gs
+
+game = pytest.importorskip("goeformal.game")
+
+LP_EXAMPLES = max(50, settings.default.max_examples // 5)
+
+
+@st.composite
+def games(draw, n_max: int = 3, horizon_max: int = 4, D_max: int = 2):
+    chain = draw(st.one_of(gs.ergodic_chains(n_max=n_max), gs.with_zeros_chains(n_max=n_max)))
+    mu0 = draw(gs.distributions(chain.n))
+    src = MarkovSource(chain.P, mu0)
+    return game.TimingGame(
+        src,
+        horizon=draw(st.integers(1, horizon_max)),
+        D=draw(st.integers(0, D_max)),
+        beta=draw(st.integers(0, 20)) / 10,
+        epsilon=draw(st.integers(0, 20)) / 10,
+        t_max=draw(st.integers(1, 3 if chain.n <= 2 else 2)),
+    )
+
+
+def enumerate_tables(g):
+    """``(R[σ], W[σ][(t, pattern)][s])`` by enumerating every state path of the horizon:
+    reward ``1 - β`` at a pull, ``[argmax_j (P^Δ)_{s,j} = s(t)]`` otherwise (lowest index
+    on ties); Eve's observation for ``s(t)`` is the tuple of pull steps in
+    ``0..min(t + D, N - 1)``."""
+    P, mu0, N, S = g.source.P, g.source.mu0, g.horizon, g.n_states
+    Pk = [np.eye(S)]
+    for _ in range(g.t_max):
+        Pk.append(Pk[-1] @ P)
+    out = {}
+    for sig in itertools.product(range(1, g.t_max + 1), repeat=S):
+        R = 0.0
+        W: dict[tuple[int, tuple[int, ...]], np.ndarray] = {}
+        for path in itertools.product(range(S), repeat=N):
+            p = mu0[path[0]] * math.prod(P[a, b] for a, b in itertools.pairwise(path))
+            if p == 0:
+                continue
+            pulls, last, nxt = [], 0, 0
+            for t in range(N):
+                if t == nxt:
+                    pulls.append(t)
+                    last, nxt = t, t + sig[path[t]]
+                    R += p * (1 - g.beta)
+                else:
+                    guess = int(np.argmax(Pk[t - last][path[last]]))
+                    R += p * (guess == path[t])
+            for t in range(N):
+                L = min(t + g.D, N - 1)
+                key = (t, tuple(q for q in pulls if q <= L))
+                W.setdefault(key, np.zeros(S))[path[t]] += p
+        out[sig] = (R, W)
+    return out
+
+
+GAMES = games()
+LP_GAMES = games(horizon_max=3, D_max=1)
+
+
+def tables_match(g):
+    tab = game.game_tables(g)
+    ref = enumerate_tables(g)
+    assert tab.n_policies == g.t_max**g.n_states == len(ref)
+    index = {obs: i for i, obs in enumerate(tab.observations)}
+    for b, sig in enumerate(tab.policies):
+        R, W = ref[tuple(int(v) for v in sig)]
+        assert abs(tab.reward[b] - R) <= 1e-9, (sig, tab.reward[b], R)
+        got = np.asarray(tab.flat_joint[b])
+        want = np.zeros_like(got)
+        for key, w in W.items():
+            assert key in index, f"pattern {key} of σ={sig} missing from the tables"
+            want[index[key]] = w
+        assert np.abs(got - want).max() <= 1e-12, sig
+    assert all(np.asarray(tab.flat_joint).sum(axis=(0, 2)) > 0)
+
+
+@given(GAMES)
+def test_game_tables_match_enumeration(g):
+    """R and W of goeformal.game equal the path enumeration; every pattern it lists has
+    positive probability under some policy, and none is missing."""
+    tables_match(g)
+
+
+def strategy_counts(g):
+    tab = game.game_tables(g)
+    pols = {tuple(int(v) for v in s) for s in tab.policies}
+    assert pols == set(itertools.product(range(1, g.t_max + 1), repeat=g.n_states))
+    rows, cols = game.payoff_matrix_shape(tab)
+    assert rows == g.t_max**g.n_states
+    assert cols == g.n_states ** sum(tab.counts)
+    for t, K in enumerate(tab.counts):
+        assert 1 <= K <= 2 ** g.observation_end(t)
+
+
+@given(GAMES)
+def test_strategy_counts(g):
+    """Bob has T_max^|S| pure strategies; the explicit matrix is T_max^|S| x
+    |S|^(sum_t K_t), with K_t <= 2^(min(t + D, N - 1)) patterns (pull at step 0)."""
+    strategy_counts(g)
+
+
+def guarantees(tab, x, q):
+    """Bob's guarantee of ``x`` (Eve's MAP response, recomputed here) and Eve's guarantee
+    of the behavioural strategy ``q`` (Bob's best pure policy against it)."""
+    W = np.asarray(tab.flat_joint)
+    R = np.asarray(tab.reward)
+    eps = tab.game.epsilon
+    J = np.einsum("b,bks->ks", x, W)
+    bob = float(x @ R - eps * J.max(axis=1).sum())
+    eve = float((R - eps * np.einsum("bks,ks->b", W, q)).max())
+    return bob, eve
+
+
+def equilibrium(g):
+    tab = game.game_tables(g)
+    rows, cols = game.payoff_matrix_shape(tab)
+    assume(rows * cols <= 200_000)
+    ex = game.solve_explicit(tab)
+    co = game.solve_compact(tab)
+    assert abs(ex.value - co.value) <= 1e-6, (ex.value, co.value)
+    for eq in (ex, co):
+        assert eq.certificate.passed, eq.certificate
+        bob, eve = guarantees(tab, np.asarray(eq.bob_strategy), np.asarray(eq.eve_strategy))
+        assert bob >= eq.value - 1e-6 and eve <= eq.value + 1e-6, (bob, eq.value, eve)
+    best_pure = max(
+        guarantees(tab, np.eye(tab.n_policies)[b], np.asarray(co.eve_strategy))[0]
+        for b in range(tab.n_policies)
+    )
+    assert best_pure <= co.value + 1e-6
+    assert co.value <= float(np.max(tab.reward)) + 1e-6
+
+
+@settings(max_examples=LP_EXAMPLES)
+@given(LP_GAMES)
+def test_equilibrium_certified_and_lps_agree(g):
+    """Dantzig's explicit LP and the compact LP give the same value; each equilibrium's
+    guarantees, recomputed here, close the gap; the value lies between Bob's best pure
+    guarantee and his best reward."""
+    equilibrium(g)

@@ -1,0 +1,189 @@
+"""Eve's exact smoother against the path enumeration (``proofs/per_epoch_recursion.md``,
+``proofs/per_step_hmm.md``, ``proofs/bridge.md``); errata 2, 3, 4 and 8.
+
+Same layout as ``check_theorem2.py``: a strategy constant, a runner forwarding the
+implementations to the property, and the ``@given`` test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from . import properties as pr
+from . import search
+from . import strategies as gs
+
+CASES = gs.eve_cases()
+CASES_D = st.tuples(gs.eve_cases(), st.integers(0, 4))
+
+
+def distributions(case, **impl):
+    pr.prop_posteriors_are_distributions(case.model, case.pulls, **impl)
+
+
+@given(CASES)
+def test_posteriors_are_distributions(case):
+    distributions(case)
+
+
+def smoother_exact(case, **impl):
+    pr.prop_smoother_exact(case.model, case.pulls, **impl)
+
+
+@given(CASES)
+def test_smoother_equals_enumeration(case):
+    """smooth() = Pr(s(m) | y(0..n)) on every kind of chain, and its log-likelihood."""
+    smoother_exact(case)
+
+
+def oracle_exact(case, **impl):
+    pr.prop_oracle_exact(case.model, case.pulls, **impl)
+
+
+@given(CASES)
+def test_oracle_equals_enumeration(case):
+    oracle_exact(case)
+
+
+def hmm_exact(case, **impl):
+    pr.prop_per_step_hmm_exact(case.model, case.pulls, **impl)
+
+
+@given(CASES)
+def test_per_step_hmm_equals_enumeration(case):
+    hmm_exact(case)
+
+
+JOINT = gs.eve_cases(n_max=4, paths_limit=250)
+
+
+def joint_law(case, **impl):
+    pr.prop_per_step_joint_law(case.model, case.n, **impl)
+
+
+@given(JOINT)
+def test_per_step_hmm_joint_law(case):
+    """The (state, steps-to-next-pull) HMM reproduces the joint law of states and pulls."""
+    joint_law(case)
+
+
+RELABEL = st.tuples(gs.eve_cases(), st.integers(0, 4)).flatmap(
+    lambda a: st.tuples(st.just(a[0]), st.permutations(range(a[0].chain.n)), st.just(a[1]))
+)
+
+
+def relabelling(args, **impl):
+    case, perm, D = args
+    pr.prop_relabelling_invariant(case.model, case.pulls, perm, D, **impl)
+
+
+@given(RELABEL)
+def test_relabelling_invariance(args):
+    relabelling(args)
+
+
+def leakage_definition(args, **impl):
+    case, D = args
+    pr.prop_leakage_exact_and_in_range(case.model, case.pulls, D, **impl)
+
+
+@given(CASES_D)
+def test_leakage_definition_and_range(args):
+    """L_E(n; D) = max over d <= D (a value, erratum 2) from the posteriors given the pulls
+    up to n, and 1 - log2|S| / H(μ) <= L_E <= 1 (erratum 8)."""
+    leakage_definition(args)
+
+
+LONG = st.tuples(gs.eve_cases(n_min=10, n_max=40, paths_limit=10**40), st.integers(0, 4))
+
+
+def long_trace(args, **impl):
+    case, D = args
+    pr.prop_long_trace_matches_per_step_hmm(case.model, case.pulls, D, **impl)
+
+
+@given(LONG)
+def test_long_trace_matches_per_step_hmm(args):
+    """Patterns of 11-41 steps: the streaming tracker (which drops epochs older than the
+    window) agrees with the per-step HMM at every step."""
+    long_trace(args)
+
+
+MEAN = st.tuples(gs.eve_cases(mu0="stationary", n_max=6), st.integers(0, 3))
+
+
+def mean_leakage(args, **impl):
+    case, D = args
+    pr.prop_mean_leakage_nonnegative_from_stationary(case.model, case.n, D, **impl)
+
+
+@given(MEAN)
+def test_mean_leakage_nonnegative_from_stationary(args):
+    mean_leakage(args)
+
+
+def paper_epochs(case, **impl):
+    pr.prop_paper_exact_when_silence_uninformative(case.model, case.pulls, **impl)
+
+
+@given(CASES)
+def test_paper_exact_when_silence_uninformative(case):
+    """The paper's recursion is exact at the pull epochs when the silence since the last
+    pull says nothing (erratum 4 is then harmless)."""
+    paper_epochs(case)
+
+
+IID = gs.eve_cases(gs.iid_chains(), n_min=4, n_max=8, paths_limit=20_000)
+
+
+def paper_iid(case, **impl):
+    y = case.pulls
+    y = y[: int(np.flatnonzero(y)[-1]) + 1]
+    assume(not y.all())  # at least one in-between step, or there is no bridge to check
+    pr.prop_paper_bridge_exact_iid(case.model, y, **impl)
+
+
+@given(IID)
+def test_paper_bridge_exact_for_iid_source(case):
+    """The product-of-marginals bridge is exact for an i.i.d. source (erratum 3 is then
+    harmless); patterns cut at their last pull so that erratum 4 plays no part."""
+    paper_iid(case)
+
+
+# --------------------------------------------------------------------------- existence
+
+
+def _exists(name: str):
+    strategy, condition = search.SEARCHES[name]
+    found = search.find_example(strategy, condition, shrink=False)
+    print(f"{name}:", found)
+    return found
+
+
+def _own_min_leakage(case, D) -> float:
+    P, mu0, sig, y = case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma), case.pulls
+    h = pr.entropy2(pr.cesaro_law(P, mu0))
+    return min(pr.exact_leakage(P, mu0, sig, y[: n + 1], D, h) for n in range(y.size))
+
+
+def test_negative_leakage_exists():
+    """Erratum 8: L_E < 0 happens, from μ0 = μ too (a belief more uniform than μ)."""
+    case, D = _exists("negative_leakage_stationary")
+    mu0 = np.asarray(case.mu0)
+    assert np.abs(mu0 @ case.chain.P - mu0).max() <= 1e-12  # really from the stationary law
+    assert _own_min_leakage(case, D) < -1e-3  # confirmed by the enumeration written here
+    case, D = _exists("negative_leakage_any_mu0")
+    assert _own_min_leakage(case, D) < -1e-3
+
+
+def test_paper_bridge_counterexample_exists():
+    """Erratum 3: the paper's in-between beliefs differ from the exact bridge even when
+    the pattern ends with a pull (so the uniform b_K is exact)."""
+    _exists("paper_bridge")
+
+
+def test_paper_uniform_bK_counterexample_exists():
+    """Erratum 4: the uniform b_K makes the paper's epoch posteriors wrong."""
+    _exists("paper_uniform_bK")
