@@ -297,6 +297,22 @@ def _agg(rows: Iterable[dict[str, float]], key: str) -> tuple[float, float]:
     return float(vals.mean()), float(vals.std(ddof=0))
 
 
+def _summarise(
+    configs: Sequence[Config], res: Sequence[Sequence[dict[str, float]]], n_episodes: int
+) -> list[dict]:
+    """One tidy row per configuration: its coordinates, then mean and std of each metric."""
+    rows = []
+    for cfg, eps in zip(configs, res, strict=True):
+        st = cfg.setting
+        row: dict = {"policy": cfg.policy, "theta": st.theta, "log2_theta": math.log2(st.theta),
+                     "beta": st.beta, "D": st.D, "n_episodes": n_episodes,
+                     "n_steps": cfg.n_steps}
+        for k in METRICS:
+            row[k], row[k + "_std"] = _agg(eps, k)
+        rows.append(row)
+    return rows
+
+
 def figure2_table(
     thetas: Sequence[float] = THETAS,
     betas: Sequence[float] = BETAS,
@@ -371,15 +387,7 @@ def grid_table(
     ]
     res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,
                        scheduler=scheduler, progress=progress)
-    rows = []
-    for cfg, eps in zip(configs, res, strict=True):
-        row: dict = {"policy": cfg.policy, "theta": cfg.setting.theta,
-                     "log2_theta": math.log2(cfg.setting.theta), "beta": cfg.setting.beta,
-                     "D": cfg.setting.D, "n_episodes": n_episodes, "n_steps": n_steps}
-        for k in METRICS:
-            row[k], row[k + "_std"] = _agg(eps, k)
-        rows.append(row)
-    return rows
+    return _summarise(configs, res, n_episodes)
 
 
 def fig7_table(
@@ -399,13 +407,7 @@ def fig7_table(
                for d in delays for pol in ("pp", "mpi", "ade")]
     res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,
                        scheduler=scheduler, progress=progress)
-    rows = []
-    for cfg, eps in zip(configs, res, strict=True):
-        row: dict = {"policy": cfg.policy, "D": cfg.setting.D, "n_episodes": n_episodes}
-        for k in METRICS:
-            row[k], row[k + "_std"] = _agg(eps, k)
-        rows.append(row)
-    return rows
+    return _summarise(configs, res, n_episodes)
 
 
 def setting_dict(st: Setting) -> dict:
