@@ -1,0 +1,102 @@
+# Documentation site: `mkdocs serve` to preview, `mkdocs build --strict` in CI (.ci/run).
+# Needs the `docs` extra: pip install -e ".[docs]".
+site_name: goeformal
+site_description: Exact analysis of timing attacks on goal-oriented communication
+docs_dir: docs
+strict: true
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+    - search.highlight
+  palette:
+    - scheme: default
+      toggle:
+        icon: material/weather-night
+        name: Dark mode
+    - scheme: slate
+      toggle:
+        icon: material/weather-sunny
+        name: Light mode
+
+# Source material that is not a page of the site: the errata fragments the lead assembles
+# into errata.md, the scripts and data behind reproduction.md, the system figure's script.
+exclude_docs: |
+  errata_parts/
+  scripts/
+  data/
+  img/*.py
+
+validation:
+  nav:
+    omitted_files: info     # a page outside the nav is reported, not fatal
+    not_found: warn         # a nav entry without its page fails the strict build
+  links:
+    not_found: warn
+    anchors: warn
+    absolute_links: warn
+    unrecognized_links: warn
+
+nav:
+  - Home: index.md
+  - Tutorials:
+      - Analyse your own chain: tutorials/own_chain.md
+      - An exact equilibrium: tutorials/equilibrium.md
+      - Check a theorem: tutorials/check_theorem.md
+  - Model and conventions: model.md
+  - Errata: errata.md
+  - Reproduction: reproduction.md
+  - The timing game: game.md
+  - Performance: performance.md
+  - API reference:
+      - Overview: api/index.md
+      - goeformal.chains: api/chains.md
+      - goeformal.scheduling: api/scheduling.md
+      - goeformal.eavesdropping: api/eavesdropping.md
+      - goeformal.countermeasures: api/countermeasures.md
+      - goeformal.experiments: api/experiments.md
+      - goeformal.game: api/game.md
+      - goeformal.plots: api/plots.md
+      - goeformal.cli: api/cli.md
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.details
+  - pymdownx.superfences
+  - pymdownx.highlight:
+      anchor_linenums: false
+  - pymdownx.inlinehilite
+  - mdx_truly_sane_lists:
+      nested_indent: 2
+      truly_sane: true
+
+plugins:
+  - search
+  - autorefs
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: numpy
+            docstring_section_style: table
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            show_symbol_type_heading: true
+            show_symbol_type_toc: true
+            members_order: source
+            merge_init_into_class: true
+            separate_signature: true
+            show_signature_annotations: true
+            signature_crossrefs: true
+            filters: ["!^_"]
+            heading_level: 2
