@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "PROB_ATOL",
     "as_distribution",
+    "as_int_array",
     "as_stochastic_matrix",
     "check_int",
     "check_real",
@@ -27,6 +28,11 @@ PROB_ATOL = 1e-9
 
 
 def _as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    if value is None:
+        raise ValueError(f"{name} must be an array of real numbers, got None")
+    if isinstance(value, np.ndarray | np.generic) and np.iscomplexobj(value):
+        # numpy would silently drop the imaginary part (ComplexWarning)
+        raise ValueError(f"{name} must be an array of real numbers, got complex values")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -108,3 +114,35 @@ def check_int(value: object, name: str, *, low: int | None = None, high: int | N
     if high is not None and x > high:
         raise ValueError(f"{name} must be <= {high}, got {x}")
     return x
+
+
+def as_int_array(
+    value: ArrayLike,
+    name: str,
+    *,
+    ndim: int,
+    low: int | None = None,
+    high: int | None = None,
+) -> NDArray[np.int64]:
+    """Validate a non-empty ``ndim``-D array of integers in ``[low, high]`` (integral floats
+    such as ``2.0`` are accepted; ``1.5``, NaN, strings and booleans are not); return it as
+    ``int64``. The range is checked before the cast, so huge values cannot wrap around."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise ValueError(f"{name} must be an array of integers ({exc})") from None
+    if arr.ndim != ndim or arr.size == 0:
+        raise ValueError(f"{name} must be a non-empty {ndim}-D array, got shape {arr.shape}")
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise ValueError(f"{name} must hold integers, got dtype {arr.dtype}")
+    if not np.issubdtype(arr.dtype, np.integer) and not np.all(
+        np.isfinite(arr) & (arr == np.round(arr))
+    ):
+        raise ValueError(f"{name} must hold integers (found a non-integral or non-finite value)")
+    if not np.issubdtype(arr.dtype, np.integer) and np.any(np.abs(arr) >= 2.0**63):
+        raise ValueError(f"{name} values must fit in int64, found {np.abs(arr).max()!r}")
+    if low is not None and arr.min() < low:
+        raise ValueError(f"{name} values must be >= {low}, found {arr.min()!r}")
+    if high is not None and arr.max() > high:
+        raise ValueError(f"{name} values must be <= {high}, found {arr.max()!r}")
+    return arr.astype(np.int64)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -19,7 +20,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import entr
 
-from goeformal._validation import as_distribution, as_stochastic_matrix, check_int, check_real
+from goeformal._validation import (
+    PROB_ATOL,
+    _as_float_array,
+    as_distribution,
+    as_stochastic_matrix,
+    check_int,
+    check_real,
+)
 
 __all__ = [
     "MarkovSource",
@@ -40,6 +48,11 @@ __all__ = [
 
 _LN2 = math.log(2.0)
 
+#: Largest dense float64 array (entries) built from user sizes, e.g. the stack of matrix
+#: powers ``(t_max + 1, |S|, |S|)``: 2e8 entries is 1.6 GB. Beyond it a clear ValueError
+#: beats a MemoryError (or the OOM killer) halfway through a run.
+MAX_DENSE_ENTRIES = 200_000_000
+
 
 def entropy_bits(p: ArrayLike, axis: int = -1) -> NDArray[np.float64] | float:
     """Shannon entropy in bits, ``H(p) = -sum p log2 p`` with ``0 log 0 = 0``.
@@ -53,7 +66,18 @@ def entropy_bits(p: ArrayLike, axis: int = -1) -> NDArray[np.float64] | float:
     >>> float(entropy_bits([1.0, 0.0, 0.0]))
     0.0
     """
-    h = entr(np.asarray(p, dtype=float)).sum(axis=axis) / _LN2
+    arr = _as_float_array(p, "p")
+    if arr.ndim == 0 or arr.size == 0:
+        raise ValueError(f"p must be a non-empty array of probabilities, got shape {arr.shape}")
+    if np.any(arr < 0):
+        raise ValueError(f"p must be non-negative; min entry is {float(arr.min())!r}")
+    sums = arr.sum(axis=axis)
+    if np.any(np.abs(sums - 1.0) > PROB_ATOL):
+        bad = float(np.ravel(sums)[np.argmax(np.ravel(np.abs(sums - 1.0)))])
+        raise ValueError(
+            f"p must sum to 1 along axis {axis} (within {PROB_ATOL}), a sum is {bad!r}"
+        )
+    h = entr(arr).sum(axis=axis) / _LN2
     return float(h) if np.ndim(h) == 0 else h
 
 
@@ -285,6 +309,12 @@ class MarkovSource:
     def matrix_powers(self, t_max: int) -> NDArray[np.float64]:
         """Stack ``[P^0, P^1, ..., P^t_max]``, shape ``(t_max + 1, n, n)``."""
         t_max = check_int(t_max, "t_max", low=0)
+        size = (t_max + 1) * self.n_states**2
+        if size > MAX_DENSE_ENTRIES:
+            raise ValueError(
+                f"t_max={t_max} is too large: the powers P^0..P^t_max need (t_max + 1) |S|^2 = "
+                f"{size} floats > MAX_DENSE_ENTRIES={MAX_DENSE_ENTRIES}; lower t_max"
+            )
         out = np.empty((t_max + 1, self.n_states, self.n_states))
         out[0] = np.eye(self.n_states)
         for t in range(1, t_max + 1):
@@ -393,6 +423,7 @@ def paper_chain(
     """
     if rows not in ("normalised", "as-printed"):
         raise ValueError(f"rows must be 'normalised' or 'as-printed', got {rows!r}")
+    _check_dense(check_int(n_states, "n_states", low=1), "n_states")
     g = paper_g(n_states, theta, theta_reading)
     n = n_states
     P = np.zeros((n, n))
@@ -417,6 +448,8 @@ def sample_path(
     source: MarkovSource, n_steps: int, rng: np.random.Generator
 ) -> NDArray[np.int64]:
     """Sample ``s(0), ..., s(n_steps - 1)`` with ``s(0) ~ mu0`` using ``rng`` only."""
+    if not isinstance(source, MarkovSource):
+        raise ValueError(f"source must be a MarkovSource, got {type(source).__name__}")
     if not isinstance(rng, np.random.Generator):
         raise ValueError("rng must be a numpy.random.Generator")
     n_steps = check_int(n_steps, "n_steps", low=1)
@@ -435,12 +468,24 @@ def sample_path(
 # --------------------------------------------------------------------------- random chains
 
 
+def _check_dense(n: int, name: str) -> None:
+    if n * n > MAX_DENSE_ENTRIES:
+        raise ValueError(
+            f"{name}={n} is too large: the {n} x {n} transition matrix exceeds "
+            f"MAX_DENSE_ENTRIES={MAX_DENSE_ENTRIES} floats"
+        )
+
+
 def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
     if isinstance(seed, np.random.Generator):
         return seed
     if seed is None:
         raise ValueError("seed must be an int or a numpy.random.Generator (no hidden global RNG)")
-    return np.random.default_rng(seed)
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise ValueError(
+            f"seed must be a non-negative int or a numpy.random.Generator, got {seed!r}"
+        )
+    return np.random.default_rng(int(seed))
 
 
 def random_ergodic(
@@ -452,6 +497,8 @@ def random_ergodic(
     other entries are kept with probability ``density``.
     """
     n = check_int(n, "n", low=1)
+    _check_dense(n, "n")
+    density = check_real(density, "density", low=0.0, high=1.0)
     rng = _rng(seed)
     mask = rng.random((n, n)) < density
     perm = rng.permutation(n)
@@ -466,6 +513,7 @@ def random_periodic(
 ) -> NDArray[np.float64]:
     """Random irreducible chain of period exactly ``d`` (``d`` divides into cyclic classes)."""
     n = check_int(n, "n", low=1)
+    _check_dense(n, "n")
     d = check_int(d, "d", low=1, high=n)
     rng = _rng(seed)
     labels = np.concatenate([np.arange(d), rng.integers(0, d, size=n - d)])
@@ -481,6 +529,7 @@ def random_periodic(
 def random_reducible(n: int, seed: int | np.random.Generator) -> NDArray[np.float64]:
     """Random chain with at least two closed classes and (for ``n >= 3``) a transient state."""
     n = check_int(n, "n", low=2)
+    _check_dense(n, "n")
     rng = _rng(seed)
     perm = rng.permutation(n)
     n_a = max(1, (n - 1) // 2)

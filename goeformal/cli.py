@@ -249,11 +249,15 @@ def _write_csv(rows: list[dict], path: Path) -> None:
     """Write atomically (temporary name, then rename): no half-written file on Ctrl-C."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(tmp, path)
+    try:
+        with tmp.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        os.replace(tmp, path)
+    except BaseException:  # Ctrl-C included: leave no half-written .tmp behind
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 @contextmanager
@@ -291,9 +295,18 @@ def _make_figures(
 
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
+    # Validate the sweep options before any work (not after Figs. 2-3 are written).
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    if backend not in ("local", "dask"):
+        raise ValueError(f"backend must be 'local' or 'dask', got {backend!r}")
+    if backend == "dask" and not scheduler:
+        raise ValueError("scheduler: backend='dask' needs a scheduler address")
     if chain is not None and ({"2", "4-6"} & set(which)):
         raise ValueError("chain: Figs. 2 and 4-6 sweep θ of the paper's chain; use --chain "
                          "with 'figure 3' or 'figure 7'")
+    if chain is not None:
+        MarkovSource.from_file(chain)  # a bad file fails now, not inside the sweep
     n_ep, n_steps = (2, 100) if quick else (10, 200)
     base = ex.Setting(theta_reading=theta_reading.value, gamma=gamma, eve=eve.value,
                       method=method.value, chain=None if chain is None else str(chain))
@@ -338,8 +351,12 @@ def _make_figures(
 
 def _finish(summary: dict[str, Any], out: Path, name: str, json_out: bool) -> None:
     tmp = out / f"{name}.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, out / f"{name}.json")
+    try:
+        tmp.write_text(json.dumps(summary, indent=2))
+        os.replace(tmp, out / f"{name}.json")
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     if json_out:
         _emit(summary, True)
     else:
@@ -414,7 +431,14 @@ def main(argv: list[str] | None = None) -> int:
     if not args:
         args = ["--help"]
     try:
-        app(args=args, prog_name="goeformal", standalone_mode=False)
+        rv = app(args=args, prog_name="goeformal", standalone_mode=False)
+        # typer >= 0.2x turns a KeyboardInterrupt inside a command into Exit(130) and, with
+        # standalone_mode=False, *returns* that code instead of raising: without this check
+        # Ctrl-C would exit 0 with no message.
+        if isinstance(rv, int) and not isinstance(rv, bool) and rv != 0:
+            if rv == 130:
+                print("error: interrupted", file=sys.stderr)
+            return rv
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130

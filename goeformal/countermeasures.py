@@ -54,6 +54,19 @@ def ade_rule(xi: int, l_sem: float, l_per: float, l_min: float, l_max: float) ->
     >>> ade_rule(1, 0.9, 0.3, 0.4, 0.6), ade_rule(1, 0.9, 0.5, 0.4, 0.6)
     (0, 1)
     """
+    if isinstance(xi, bool) or xi not in (GOAL, PERIODIC):
+        raise ValueError(f"xi must be {GOAL} (goal-oriented) or {PERIODIC} (periodic), got {xi!r}")
+    check_real(l_sem, "l_sem")
+    check_real(l_per, "l_per")
+    lo = check_real(l_min, "l_min", low=0.0, high=1.0)
+    hi = check_real(l_max, "l_max", low=0.0, high=1.0)
+    if lo > hi:
+        raise ValueError(f"l_min must be <= l_max, got l_min={lo}, l_max={hi}")
+    return _ade_rule(xi, l_sem, l_per, l_min, l_max)
+
+
+def _ade_rule(xi: int, l_sem: float, l_per: float, l_min: float, l_max: float) -> int:
+    """:func:`ade_rule` without the argument checks (inner loop of :meth:`ADE.mode_map`)."""
     if xi == GOAL:
         return PERIODIC if l_sem >= l_max else GOAL
     return GOAL if l_per < l_min else PERIODIC
@@ -65,6 +78,9 @@ def predict_leakage(tracker: EveTracker, tau: int, tau_table: NDArray[np.int64] 
 
     An interval that Eve's current belief rules out is predicted with the blind update:
     its value is never used for a state Eve considers possible."""
+    if not isinstance(tracker, EveTracker):
+        raise ValueError(f"tracker must be an EveTracker, got {type(tracker).__name__}")
+    tau = check_int(tau, "tau", low=1, high=tracker.model.t_max)
     t = tracker.clone(tau_table=tau_table, on_impossible="blind")
     best = -np.inf
     for k in range(1, tau + 1):
@@ -90,6 +106,24 @@ class ADE:
     eve : {"naive", "aware"}
     method : {"exact", "paper"}
         Eve's smoother used for the predictions.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from goeformal.chains import MarkovSource
+    >>> from goeformal.countermeasures import ADE
+    >>> from goeformal.experiments import simulate
+    >>> from goeformal.scheduling import TimingPolicy
+    >>> src = MarkovSource([[0.9, 0.1], [0.5, 0.5]])
+    >>> ade = ADE(TimingPolicy([4, 1], 4), period=2, l_min=0.4, l_max=0.6, D=1, eve="aware")
+    >>> ade.tables().tolist()               # intervals: mode 0 (σ) and mode 1 (PP)
+    [[4, 1], [2, 2]]
+    >>> ep = simulate(src, ade, 50, np.random.default_rng(0), beta=0.5, D=1)
+    >>> ep.mode[:12].tolist()               # ADE's mode at each step: 1 = periodic polling
+    [1, 1, 0, 0, 0, 0, 1, 1, 0, 1, 1, 0]
+    >>> s = ep.summary(l_max=0.6)
+    >>> s["periodic_fraction"], round(s["mean_leakage"], 4)
+    (0.4, 0.2269)
     """
 
     policy: TimingPolicy
@@ -135,7 +169,7 @@ class ADE:
         out = np.empty((2, S), dtype=np.int64)
         for xi in (GOAL, PERIODIC):
             for s in range(S):
-                out[xi, s] = ade_rule(xi, l_sem[int(sig[s])], l_per, self.l_min, self.l_max)
+                out[xi, s] = _ade_rule(xi, l_sem[int(sig[s])], l_per, self.l_min, self.l_max)
         return out
 
     def eve_model(self, source: MarkovSource) -> EveModel:
@@ -159,6 +193,8 @@ def make_eve_tracker(
         return EveTracker(EveModel(source, bob), D, method=method)
     if not isinstance(bob, ADE):
         raise ValueError(f"bob must be a TimingPolicy or an ADE, got {type(bob).__name__}")
+    if check_int(D, "D", low=0) != bob.D:
+        raise ValueError(f"D must equal the ADE's own D={bob.D}, got {D}")
     model = bob.eve_model(source)
     if bob.eve == "naive":
         return EveTracker(model, D, method=method, on_impossible="blind")

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import numbers
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -31,9 +32,10 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.special import entr
 
-from goeformal._validation import check_int
-from goeformal.chains import MarkovSource, entropy_bits
+from goeformal._validation import PROB_ATOL, _as_float_array, as_int_array, check_int
+from goeformal.chains import _LN2, MarkovSource
 from goeformal.scheduling import TimingPolicy
 
 __all__ = [
@@ -132,7 +134,10 @@ class EveModel:
 
 
 def _as_pulls(pulls: ArrayLike) -> NDArray[np.bool_]:
-    arr = np.asarray(pulls)
+    try:
+        arr = np.asarray(pulls)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise ValueError(f"pulls must be a 1-D array of booleans ({exc})") from None
     if arr.ndim != 1 or arr.size == 0:
         raise ValueError(f"pulls must be a non-empty 1-D array, got shape {arr.shape}")
     if arr.dtype != bool:
@@ -142,6 +147,20 @@ def _as_pulls(pulls: ArrayLike) -> NDArray[np.bool_]:
     if not arr[0]:
         raise ValueError("pulls[0] must be True: by convention Bob pulls at step 0")
     return arr
+
+
+def _pull_value(y: object, step: int, name: str = "pulls") -> bool:
+    """One pull indicator: a boolean or 0/1 (``numpy`` scalars included)."""
+    if isinstance(y, bool | np.bool_):
+        return bool(y)
+    if isinstance(y, numbers.Real) and y in (0, 1):
+        return bool(y)
+    raise ValueError(f"{name} must hold booleans or 0/1, found {y!r} at step {step}")
+
+
+def _check_model(model: object) -> None:
+    if not isinstance(model, EveModel):
+        raise ValueError(f"model must be an EveModel, got {type(model).__name__}")
 
 
 def _check_choice(value: str, name: str, allowed: tuple[str, ...]) -> None:
@@ -167,13 +186,34 @@ def leakage_from_beliefs(beliefs: ArrayLike, mu_entropy: float) -> float:
     ``beliefs`` is ``(k, |S|)``, one row per delay ``d``. Can be negative when every belief
     is more uniform than ``μ`` (erratum 8).
     """
-    if not mu_entropy > 0:
+    if (
+        isinstance(mu_entropy, bool)
+        or not isinstance(mu_entropy, numbers.Real)
+        or not 0 < mu_entropy < math.inf
+    ):
         raise ValueError(
-            "mu_entropy must be > 0: leakage is undefined for a chain whose stationary law "
-            "is a point mass"
+            f"mu_entropy must be a finite number > 0, got {mu_entropy!r}: the leakage "
+            "1 - H(phi)/H(mu) is undefined for a chain whose stationary law mu is a point mass "
+            "(H(mu) = 0, e.g. a one-state chain or one absorbing state); Eve's posteriors "
+            "(smooth) are still defined"
         )
-    h = entropy_bits(np.atleast_2d(np.asarray(beliefs, dtype=float)), axis=1)
-    return float(np.max(1.0 - np.asarray(h) / mu_entropy))
+    if isinstance(beliefs, np.ndarray) and beliefs.dtype == np.float64:
+        b = np.atleast_2d(beliefs)  # hot path (every step of every episode): no copy
+    else:
+        b = np.atleast_2d(_as_float_array(beliefs, "beliefs"))
+    if b.ndim != 2 or b.size == 0:
+        raise ValueError(f"beliefs must be a non-empty (k, |S|) array, got shape {b.shape}")
+    # min() >= 0 is False for NaN too; an infinite entry fails the row sums
+    if not b.min() >= 0 or not np.abs(b.sum(axis=1) - 1.0).max() <= PROB_ATOL:
+        raise ValueError(
+            "beliefs: every row must be a probability vector (finite, >= 0, sums to 1)"
+        )
+    h = entr(b).sum(axis=1) / _LN2
+    with np.errstate(over="ignore"):
+        out = float(np.max(1.0 - h / mu_entropy))
+    if not math.isfinite(out):
+        raise ValueError(f"mu_entropy={mu_entropy!r} is too small: the leakage overflows float64")
+    return out
 
 
 # --------------------------------------------------------------------------- per-step HMM
@@ -203,6 +243,7 @@ class PerStepHMM:
 
 def per_step_hmm(model: EveModel) -> PerStepHMM:
     """Build the exact per-step HMM ``z(n) = (s(n), c(n))`` (module docstring)."""
+    _check_model(model)
     S, T = model.n_states, model.t_max
     P, sig = model.source.P, model.policy.sigma
     A = np.zeros((S * T, S * T))
@@ -227,6 +268,8 @@ def per_step_forward_backward(
     Returns ``(posteriors, loglik)``: ``posteriors[m, s] = Pr(s(m) = s | y(0..n))`` and the
     log-likelihood of the pattern. Raises :class:`ImpossibleObservationError`.
     """
+    if not isinstance(hmm, PerStepHMM):
+        raise ValueError(f"hmm must be a PerStepHMM (see per_step_hmm), got {type(hmm).__name__}")
     y = _as_pulls(pulls).astype(int)
     n = y.size
     Z = hmm.start.size
@@ -314,6 +357,8 @@ class EveTracker:
         self.method = method
         self.on_impossible = on_impossible
         self.n_modes = check_int(n_modes, "n_modes", low=1)
+        if dynamics is not None and not callable(dynamics):
+            raise ValueError(f"dynamics must be callable or None, got {type(dynamics).__name__}")
         self._dynamics = dynamics
         self._P = model.powers
         self._S = model.n_states
@@ -369,8 +414,13 @@ class EveTracker:
             _Epoch(e.t, e.f, e.tau_table, e.mode_map, e.blind, e.tau_next) for e in self._epochs
         )
         if tau_table is not None:
-            tt = np.broadcast_to(np.asarray(tau_table, dtype=np.int64), new._epochs[-1].f.shape)
-            new._epochs[-1].tau_table = tt
+            shape = new._epochs[-1].f.shape
+            tt = as_int_array(np.atleast_2d(tau_table), "tau_table", ndim=2, low=1,
+                              high=self.model.t_max)
+            if tt.shape[0] not in (1, shape[0]) or tt.shape[1] != shape[1]:
+                raise ValueError(f"tau_table must have shape {shape} (or (1, {shape[1]})), "
+                                 f"got {tt.shape}")
+            new._epochs[-1].tau_table = np.broadcast_to(tt, shape)
         return new
 
     @property
@@ -409,6 +459,7 @@ class EveTracker:
 
     def observe(self, pull: bool) -> None:
         """Advance one step: ``pull`` says whether Bob pulled at the new step ``n``."""
+        pull = _pull_value(pull, self.n + 1, "pull")
         self.n += 1
         last = self._epochs[-1]
         u = self.n - last.t
@@ -577,12 +628,17 @@ def iter_leakage(
     bounded in ``D``, ``|S|`` and ``t_max`` whatever the length of ``pulls``, which may be
     a generator (e.g. a 10^6-step episode never held in memory).
     """
-    it = iter(pulls)
+    try:
+        it = iter(pulls)
+    except TypeError:
+        raise ValueError(
+            f"pulls must be an iterable of booleans, got {type(pulls).__name__}"
+        ) from None
     try:
         first = next(it)
     except StopIteration:
         raise ValueError("pulls must be non-empty") from None
-    if not first:
+    if not _pull_value(first, 0):
         raise ValueError("pulls[0] must be True: by convention Bob pulls at step 0")
     tracker = EveTracker(model, D, method=method, on_impossible=on_impossible)
     H = model.mu_entropy
@@ -595,9 +651,7 @@ def iter_leakage(
             y = next(it)
         except StopIteration:
             return
-        if y not in (0, 1, True, False):
-            raise ValueError(f"pulls must hold booleans or 0/1, found {y!r} at step {n + 1}")
-        tracker.observe(bool(y))
+        tracker.observe(_pull_value(y, n + 1))
         n += 1
 
 
@@ -661,7 +715,19 @@ def smooth(
     on_impossible: OnImpossible = "raise",
 ) -> SmoothingResult:
     """One smoothing pass: ``φ(m) = Pr(s(m) = . | y(0..n))`` for all ``m``, by the epoch
-    forward–backward (``O(|S|^2)`` per epoch plus ``O(|S|^2)`` per in-between step)."""
+    forward–backward (``O(|S|^2)`` per epoch plus ``O(|S|^2)`` per in-between step).
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> from goeformal.scheduling import TimingPolicy
+    >>> m = EveModel(MarkovSource([[0.1, 0.9], [0.9, 0.1]]), TimingPolicy([1, 2], 2))
+    >>> res = smooth(m, [1, 1, 0, 1])     # pulls at steps 0, 1 and 3
+    >>> res.posteriors.round(3).tolist()
+    [[1.0, 0.0], [0.0, 1.0], [0.9, 0.1], [0.18, 0.82]]
+    >>> bool(np.allclose(res.posteriors, brute_force_posteriors(m, [1, 1, 0, 1])))
+    True
+    """
     y = _as_pulls(pulls)
     tracker = EveTracker(model, y.size, method=method, on_impossible=on_impossible)
     for v in y[1:]:
@@ -705,6 +771,7 @@ def _paths_pulls(model: EveModel, paths: NDArray[np.int8]) -> NDArray[np.bool_]:
 def brute_force_posteriors(model: EveModel, pulls: ArrayLike) -> NDArray[np.float64]:
     """Oracle: ``Pr(s(m) | y(0..n))`` for every ``m`` by enumerating all ``|S|^(n+1)``
     state paths, straight from the definition (no recursion shared with the smoother)."""
+    _check_model(model)
     y = _as_pulls(pulls)
     n = y.size - 1
     paths, prob = _enumerate_paths(model, n)
@@ -720,6 +787,7 @@ def brute_force_posteriors(model: EveModel, pulls: ArrayLike) -> NDArray[np.floa
 
 def brute_force_leakage(model: EveModel, pulls: ArrayLike, D: int) -> float:
     """Oracle for ``L_E(n; D)`` at the last step of ``pulls``."""
+    _check_model(model)
     D = _check_D(D)
     y = _as_pulls(pulls)
     post = brute_force_posteriors(model, y)
@@ -756,9 +824,12 @@ class LeakageDistribution:
         return support, np.bincount(inv, weights=self.probs)
 
     def cdf(self, x: ArrayLike) -> NDArray[np.float64]:
+        xs = np.asarray(x, dtype=float)
+        if np.any(np.isnan(xs)):
+            raise ValueError("x must not be NaN (the CDF of a NaN is undefined)")
         support, mass = self.pmf()
         cum = np.cumsum(mass)
-        idx = np.searchsorted(support, np.asarray(x, dtype=float), side="right")
+        idx = np.searchsorted(support, xs, side="right")
         return np.where(idx > 0, cum[np.maximum(idx - 1, 0)], 0.0)
 
 
@@ -793,9 +864,26 @@ def leakage_distribution(
 
     Enumerates every pull pattern of positive probability on steps ``0..n`` together
     with its exact probability, and evaluates the leakage of each with the smoother.
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> from goeformal.scheduling import TimingPolicy
+    >>> m = EveModel(MarkovSource([[0.1, 0.9], [0.9, 0.1]]), TimingPolicy([1, 2], 2))
+    >>> dist = leakage_distribution(m, n=3, D=1)
+    >>> dist.patterns
+    ((0, 2), (0, 2, 3), (0, 1, 3), (0, 1, 2), (0, 1, 2, 3))
+    >>> dist.probs.round(3).tolist()
+    [0.41, 0.09, 0.45, 0.045, 0.005]
+    >>> support, mass = dist.pmf()
+    >>> support.round(3).tolist(), mass.round(3).tolist(), round(dist.mean, 4)
+    ([0.531, 1.0], [0.45, 0.55], 0.789)
     """
+    _check_model(model)
     n = check_int(n, "n", low=0)
     D = _check_D(D)
+    limit = check_int(limit, "limit", low=1)
+    _check_choice(method, "method", ("exact", "paper"))
     pats = _enumerate_patterns(model, n, limit)
     probs = np.array([p for _, p in pats])
     values = np.empty(len(pats))

@@ -8,6 +8,7 @@ on the backend or on the number of workers.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, replace
@@ -17,7 +18,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from goeformal._validation import check_int, check_real
+from goeformal._validation import as_int_array, check_int, check_real
 from goeformal.chains import MarkovSource, ThetaReading, paper_chain, sample_path
 from goeformal.countermeasures import ADE, EveKind, make_eve_tracker
 from goeformal.eavesdropping import Method, leakage_from_beliefs
@@ -47,6 +48,11 @@ __all__ = [
 Backend = Literal["local", "dask"]
 PolicyKind = Literal["pp", "mpi", "ade"]
 
+#: Slack when comparing a leakage with ``L_max``: a leakage equal to ``L_max`` in exact
+#: arithmetic (e.g. 0.6 reached by a belief of the same entropy) carries round-off of a few
+#: ulps from the entropy sums, and must not count as "above".
+LEAKAGE_ATOL = 1e-12
+
 #: The paper's grid (Sec. IV): log2 θ in 0..7, β in 0.2..2.0.
 THETAS: tuple[float, ...] = tuple(float(2**k) for k in range(8))
 BETAS: tuple[float, ...] = tuple(round(0.2 * k, 1) for k in range(1, 11))
@@ -75,7 +81,9 @@ class EpisodeResult:
 
     def summary(self, l_max: float | None = None) -> dict[str, float]:
         """Mean reward, η_B, η_E, mean/max leakage, transmission rate (and, given
-        ``l_max``, the fraction of steps with leakage above it)."""
+        ``l_max``, the fraction of steps with leakage above it). ``eve_accuracy`` is NaN,
+        by design, when no step is judged (``n_steps <= D``: Eve never saw ``D`` more
+        steps); the CLI prints it as ``null``."""
         judged = self.eve_guess >= 0
         out = {
             "mean_reward": float(self.rewards.mean()),
@@ -91,7 +99,7 @@ class EpisodeResult:
             "periodic_fraction": float(self.mode.mean()),
         }
         if l_max is not None:
-            out["above_lmax_fraction"] = float(np.mean(self.leakage > l_max + 1e-12))
+            out["above_lmax_fraction"] = float(np.mean(self.leakage > l_max + LEAKAGE_ATOL))
         return out
 
 
@@ -112,7 +120,23 @@ def simulate(
     pull pattern exactly with the model matching ``bob`` (for ADE, ``bob.eve``) and her
     leakage ``L_E(n; D)`` is recorded at every step. ``states`` replays a given state
     path instead of sampling one (``rng`` is then unused), e.g. for exact enumeration.
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> src = MarkovSource([[0.9, 0.1], [0.5, 0.5]])
+    >>> ep = simulate(src, TimingPolicy([4, 1], 4), 20, np.random.default_rng(0),
+    ...               beta=0.5, D=1)
+    >>> ep.pulls[:10].astype(int).tolist()
+    [1, 0, 0, 0, 1, 0, 0, 0, 1, 1]
+    >>> s = ep.summary()
+    >>> s["mean_reward"], s["bob_accuracy"], round(s["mean_leakage"], 4)
+    (0.65, 0.85, 0.4337)
     """
+    if not isinstance(source, MarkovSource):
+        raise ValueError(f"source must be a MarkovSource, got {type(source).__name__}")
+    if not isinstance(bob, TimingPolicy | ADE):
+        raise ValueError(f"bob must be a TimingPolicy or an ADE, got {type(bob).__name__}")
     if not isinstance(rng, np.random.Generator):
         raise ValueError("rng must be a numpy.random.Generator")
     n_steps = check_int(n_steps, "n_steps", low=1)
@@ -128,7 +152,7 @@ def simulate(
     if states is None:
         x = sample_path(source, n_steps, rng)
     else:
-        x = np.asarray(states, dtype=np.int64)
+        x = as_int_array(states, "states", ndim=1)
         if x.shape != (n_steps,) or x.min() < 0 or x.max() >= source.n_states:
             raise ValueError(f"states must be {n_steps} state indices in 0..{source.n_states - 1}")
     tracker = make_eve_tracker(source, bob, D, method=method)
@@ -193,6 +217,29 @@ class Setting:
     #: ``theta``, ``n_states`` and ``theta_reading`` are then ignored.
     chain: str | None = None
 
+    def __post_init__(self) -> None:
+        # Validate only (the fields are kept as given: a Setting is a cache key).
+        check_real(self.theta, "theta", low=0.0, low_open=True)
+        check_real(self.beta, "beta", low=0.0)
+        check_int(self.D, "D", low=0)
+        check_int(self.n_states, "n_states", low=1)
+        check_int(self.t_max, "t_max", low=1)
+        check_real(self.gamma, "gamma", low=0.0, high=1.0, high_open=True)
+        if self.theta_reading not in ("printed", "inverse"):
+            raise ValueError(
+                f"theta_reading must be 'printed' or 'inverse', got {self.theta_reading!r}"
+            )
+        lo = check_real(self.l_min, "l_min", low=0.0, high=1.0)
+        hi = check_real(self.l_max, "l_max", low=0.0, high=1.0)
+        if lo > hi:
+            raise ValueError(f"l_min must be <= l_max, got l_min={lo}, l_max={hi}")
+        if self.eve not in ("naive", "aware"):
+            raise ValueError(f"eve must be 'naive' or 'aware', got {self.eve!r}")
+        if self.method not in ("exact", "paper"):
+            raise ValueError(f"method must be 'exact' or 'paper', got {self.method!r}")
+        if self.chain is not None and not isinstance(self.chain, str | os.PathLike):
+            raise ValueError(f"chain must be a file path or None, got {self.chain!r}")
+
 
 @dataclass(frozen=True)
 class Config:
@@ -201,6 +248,13 @@ class Config:
     setting: Setting
     policy: PolicyKind
     n_steps: int = 200
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.setting, Setting):
+            raise ValueError(f"setting must be a Setting, got {type(self.setting).__name__}")
+        if self.policy not in ("pp", "mpi", "ade"):
+            raise ValueError(f"policy must be 'pp', 'mpi' or 'ade', got {self.policy!r}")
+        check_int(self.n_steps, "n_steps", low=1)
 
 
 @lru_cache(maxsize=256)
@@ -254,6 +308,16 @@ def run_episodes(
     n_episodes = check_int(n_episodes, "n_episodes", low=1)
     jobs = check_int(jobs, "jobs", low=1)
     seed = check_int(seed, "seed", low=0)
+    if isinstance(configs, Config | str) or not isinstance(configs, Iterable):
+        raise ValueError(f"configs must be a sequence of Config, got {type(configs).__name__}")
+    configs = list(configs)
+    for cfg in configs:
+        if not isinstance(cfg, Config):
+            raise ValueError(f"configs must hold Config objects, got {type(cfg).__name__}")
+    if backend not in ("local", "dask"):
+        raise ValueError(f"backend must be 'local' or 'dask', got {backend!r}")
+    if progress is not None and not callable(progress):
+        raise ValueError(f"progress must be callable or None, got {type(progress).__name__}")
     tasks = [(cfg, seed, c, e) for c, cfg in enumerate(configs) for e in range(n_episodes)]
     flat: list[dict[str, float]] = []
     if backend == "dask":
@@ -267,11 +331,22 @@ def run_episodes(
                 if progress:
                     progress(1)
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            pool = ProcessPoolExecutor(max_workers=jobs)
+            try:
                 for r in pool.map(_episode_task, tasks, chunksize=max(1, len(tasks) // (8 * jobs))):
                     flat.append(r)
                     if progress:
                         progress(1)
+            except BaseException:
+                # Ctrl-C (or a failed task): drop the queued chunks and stop the workers
+                # instead of finishing every chunk first, as a `with` block's
+                # shutdown(wait=True) would (minutes on a large sweep).
+                workers = list((getattr(pool, "_processes", None) or {}).values())
+                pool.shutdown(wait=False, cancel_futures=True)
+                for proc in workers:
+                    proc.terminate()
+                raise
+            pool.shutdown()
     else:
         raise ValueError(f"backend must be 'local' or 'dask', got {backend!r}")
     return [flat[c * n_episodes : (c + 1) * n_episodes] for c in range(len(configs))]
@@ -290,6 +365,11 @@ def _run_dask(tasks: list[tuple[Config, int, int, int]], scheduler: str | None) 
 
 
 # --------------------------------------------------------------------------- tables
+
+
+def _check_base(base: object, name: str = "base") -> None:
+    if not isinstance(base, Setting):
+        raise ValueError(f"{name} must be a Setting, got {type(base).__name__}")
 
 
 def _agg(rows: Iterable[dict[str, float]], key: str) -> tuple[float, float]:
@@ -321,6 +401,7 @@ def figure2_table(
     """Fig. 2: ``H(τ)`` and transmission probability of the MPI schedule over the grid
     (exact, from the induced chain of received states), with the MPI and best-PP
     long-run rewards."""
+    _check_base(base)
     rows = []
     for th in thetas:
         for b in betas:
@@ -349,6 +430,9 @@ def figure2_table(
 
 def figure3_table(setting: Setting = Setting(), n_steps: int = 200, seed: int = 0) -> list[dict]:
     """Fig. 3: leakage over one episode for PP, MPI and ADE (same state path)."""
+    _check_base(setting, "setting")
+    n_steps = check_int(n_steps, "n_steps", low=1)
+    seed = check_int(seed, "seed", low=0)
     rows = []
     for kind in ("pp", "mpi", "ade"):
         src, bob = bob_for(Config(setting, kind, n_steps))  # type: ignore[arg-type]
@@ -381,6 +465,7 @@ def grid_table(
     progress: Callable[[int], None] | None = None,
 ) -> list[dict]:
     """Figs. 4–6: mean (and std over episodes) of every metric per grid point and policy."""
+    _check_base(base)
     configs = [
         Config(replace(base, theta=th, beta=b), pol, n_steps)
         for pol in policies for th in thetas for b in betas
@@ -403,6 +488,7 @@ def fig7_table(
     progress: Callable[[int], None] | None = None,
 ) -> list[dict]:
     """Fig. 7: mean ± std over episodes of leakage and reward for each ``D``."""
+    _check_base(base)
     configs = [Config(replace(base, D=d), pol, n_steps)
                for d in delays for pol in ("pp", "mpi", "ade")]
     res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,

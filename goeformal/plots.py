@@ -29,8 +29,12 @@ def _save(fig, out: Path, stem: str) -> Path:
     png = out / f"{stem}.png"
     for path in (png, out / f"{stem}.pdf"):
         tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-        fig.savefig(tmp, dpi=150, bbox_inches="tight")
-        tmp.replace(path)
+        try:
+            fig.savefig(tmp, dpi=150, bbox_inches="tight")
+            tmp.replace(path)
+        except BaseException:  # Ctrl-C included: leave no half-written .tmp behind
+            tmp.unlink(missing_ok=True)
+            raise
     _plt().close(fig)
     return png
 

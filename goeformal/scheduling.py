@@ -23,8 +23,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import check_int, check_real
+from goeformal._validation import as_int_array, check_int, check_real
 from goeformal.chains import (
+    MAX_DENSE_ENTRIES,
     MarkovSource,
     _absorption_probabilities,
     _stationary_on_class,
@@ -61,6 +62,16 @@ DEFAULT_TOL = 1e-10
 #: a few hundred floating-point operations on numbers of order 1 / (1 - γ)).
 VALUE_ATOL = 1e-9
 
+#: Headroom factor on the value scale ``(1 + β) / (1 - γ)``: the Bellman updates add and
+#: subtract a few such values, so the scale must stay this far below the float64 maximum.
+VALUE_SCALE_MARGIN = 1e3
+_FLOAT_MAX = float(np.finfo(np.float64).max)
+
+
+def _check_problem(problem: object) -> None:
+    if not isinstance(problem, SchedulingProblem):
+        raise ValueError(f"problem must be a SchedulingProblem, got {type(problem).__name__}")
+
 
 @dataclass(frozen=True)
 class TimingPolicy:
@@ -89,10 +100,11 @@ class TimingPolicy:
                 np.isfinite(raw) & (raw == np.round(raw))
             ):
                 raise ValueError("sigma must hold integers")
+        out_of_range = (raw < 1) | (raw > t_max)  # before the cast: 1e300 must not wrap
+        if np.any(out_of_range):
+            bad = raw[out_of_range][0]
+            raise ValueError(f"sigma values must lie in 1..t_max={t_max}, found {bad:g}")
         sig = raw.astype(np.int64)
-        if np.any((sig < 1) | (sig > t_max)):
-            bad = int(sig[(sig < 1) | (sig > t_max)][0])
-            raise ValueError(f"sigma values must lie in 1..t_max={t_max}, found {bad}")
         sig.setflags(write=False)
         object.__setattr__(self, "sigma", sig)
         object.__setattr__(self, "t_max", t_max)
@@ -100,6 +112,7 @@ class TimingPolicy:
     @classmethod
     def periodic(cls, period: int, n_states: int, t_max: int) -> TimingPolicy:
         """Periodic polling: ``σ(s) = period`` for every state."""
+        t_max = check_int(t_max, "t_max", low=1)
         period = check_int(period, "period", low=1, high=t_max)
         return cls(np.full(check_int(n_states, "n_states", low=1), period), t_max)
 
@@ -150,6 +163,12 @@ class SchedulingProblem:
             self, "gamma", check_real(self.gamma, "gamma", low=0.0, high=1.0, high_open=True)
         )
         object.__setattr__(self, "t_max", check_int(self.t_max, "t_max", low=1))
+        scale = (1.0 + self.beta) / (1.0 - self.gamma)
+        if not scale * VALUE_SCALE_MARGIN < _FLOAT_MAX:
+            raise ValueError(
+                f"beta={self.beta!r} is too large for gamma={self.gamma!r}: values of order "
+                f"(1 + beta) / (1 - gamma) = {scale:.3g} overflow float64; lower beta"
+            )
 
     @property
     def n_states(self) -> int:
@@ -201,6 +220,11 @@ class SchedulingProblem:
             raise ValueError(f"pull must have shape ({n}, {T}), got {pull.shape}")
         pull[:, -1] = True
         N = n * T
+        if N * N > MAX_DENSE_ENTRIES:
+            raise ValueError(
+                f"the dense evaluation needs (n_states t_max)^2 = {N * N} floats > "
+                f"MAX_DENSE_ENTRIES={MAX_DENSE_ENTRIES}; lower t_max or use solve_mpi"
+            )
         A = np.eye(N)
         r = np.empty(N)
         g = self.gamma
@@ -283,6 +307,7 @@ def solve_mpi(
     >>> res.converged, res.bellman_residual < 1e-8
     (True, True)
     """
+    _check_problem(problem)
     tol = check_real(tol, "tol", low=0.0, low_open=True)
     m = check_int(m, "m", low=0)
     max_iter = check_int(max_iter, "max_iter", low=1)
@@ -326,6 +351,8 @@ def solve_mpi(
 def policy_iteration(problem: SchedulingProblem, *, max_iter: int = 1000) -> ScheduleResult:
     """Howard's policy iteration with exact (linear-solve) evaluation: the reference
     against which :func:`solve_mpi` is tested. Ties keep the current action."""
+    _check_problem(problem)
+    max_iter = check_int(max_iter, "max_iter", low=1)
     n, T = problem.n_states, problem.t_max
     pull = np.zeros((n, T), dtype=bool)
     pull[:, -1] = True
@@ -364,6 +391,7 @@ def evaluate_timing(problem: SchedulingProblem, policy: TimingPolicy) -> NDArray
 
 
 def _check_policy(problem: SchedulingProblem, policy: TimingPolicy) -> None:
+    _check_problem(problem)
     if not isinstance(policy, TimingPolicy):
         raise ValueError(f"policy must be a TimingPolicy, got {type(policy).__name__}")
     if policy.n_states != problem.n_states:
@@ -378,6 +406,8 @@ def brute_force_timing(problem: SchedulingProblem, *, limit: int = 200_000) -> T
     """Exhaustive search over all ``t_max^|S|`` timing policies (tiny instances only):
     the policy whose exact value ``W`` is largest in every state (an optimal stationary
     policy exists, so it dominates; ties go to the lexicographically first)."""
+    _check_problem(problem)
+    limit = check_int(limit, "limit", low=1)
     n, T = problem.n_states, problem.t_max
     count = T**n
     if count > limit:
@@ -411,8 +441,8 @@ def _long_run_ratio(
     for w, cls in zip(absorb, classes, strict=True):
         if w > 0:
             pi = _stationary_on_class(Q, cls)
-            out += w * float(pi @ num[cls]) / float(pi @ den[cls])
-    return out
+            out += float(w) * float(pi @ num[cls]) / float(pi @ den[cls])
+    return float(out)
 
 
 def _epoch_law(Q: NDArray[np.float64], start: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -444,7 +474,19 @@ class PolicyMetrics:
 
 
 def policy_metrics(problem: SchedulingProblem, policy: TimingPolicy) -> PolicyMetrics:
-    """Exact metrics of ``policy`` on ``problem`` (renewal-reward over pull epochs)."""
+    """Exact metrics of ``policy`` on ``problem`` (renewal-reward over pull epochs).
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> prob = SchedulingProblem(MarkovSource([[0.9, 0.1], [0.5, 0.5]]), beta=0.5, t_max=4)
+    >>> sigma = solve_mpi(prob).policy
+    >>> sigma.sigma.tolist()
+    [4, 1]
+    >>> m = policy_metrics(prob, sigma)
+    >>> print(f"{m.transmission_rate:.6f} {m.average_reward:.6f} {m.entropy_tau:.6f}")
+    0.306326 0.755272 0.803531
+    """
     _check_policy(problem, policy)
     sig = policy.sigma
     n = problem.n_states
@@ -471,7 +513,17 @@ def policy_metrics(problem: SchedulingProblem, policy: TimingPolicy) -> PolicyMe
 
 def best_periodic(problem: SchedulingProblem) -> tuple[TimingPolicy, PolicyMetrics]:
     """Periodic polling with the period ``T in 1..t_max`` that maximises the exact
-    long-run average reward (ties to the shorter period)."""
+    long-run average reward (ties to the shorter period).
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> prob = SchedulingProblem(MarkovSource([[0.9, 0.1], [0.5, 0.5]]), beta=0.5, t_max=4)
+    >>> pp, metrics = best_periodic(prob)
+    >>> print(pp.sigma.tolist(), f"{metrics.average_reward:.6f}", metrics.entropy_tau)
+    [4, 4] 0.750000 0.0
+    """
+    _check_problem(problem)
     best: tuple[TimingPolicy, PolicyMetrics] | None = None
     for T in range(1, problem.t_max + 1):
         pol = TimingPolicy.periodic(T, problem.n_states, problem.t_max)
@@ -485,9 +537,9 @@ def best_periodic(problem: SchedulingProblem) -> tuple[TimingPolicy, PolicyMetri
 def pull_pattern(states: ArrayLike, policy: TimingPolicy) -> NDArray[np.bool_]:
     """Pulls made by a Bob following ``policy`` on the state path ``states``: a pull at
     step 0, then ``σ(s)`` steps after each received ``s``."""
-    x = np.asarray(states, dtype=np.int64)
-    if x.ndim != 1 or x.size == 0:
-        raise ValueError("states must be a non-empty 1-D array of state indices")
+    if not isinstance(policy, TimingPolicy):
+        raise ValueError(f"policy must be a TimingPolicy, got {type(policy).__name__}")
+    x = as_int_array(states, "states", ndim=1)
     if x.min() < 0 or x.max() >= policy.n_states:
         raise ValueError(f"states must lie in 0..{policy.n_states - 1}")
     pulls = np.zeros(x.size, dtype=bool)

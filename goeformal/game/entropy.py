@@ -33,7 +33,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from goeformal._validation import check_real
-from goeformal.game.lp import Certificate, _check_solver, _make_certificate, _solve
+from goeformal.game.lp import (
+    Certificate,
+    _check_solver,
+    _check_tables,
+    _make_certificate,
+    _solve,
+)
 from goeformal.game.model import GameTables, TimingGame, _as_mixture, game_tables, policy_label
 
 __all__ = [
@@ -46,6 +52,23 @@ __all__ = [
 ]
 
 _LN2 = math.log(2.0)
+
+#: Default certificate tolerance of the entropy game: the interior-point solution is
+#: accurate to ~1e-7 (see ``_SOLVER_OPTIONS``), and the gap is first-order in that error.
+DEFAULT_ENTROPY_TOL = 1e-6
+
+#: A policy is in Bob's support above this probability: interior-point solutions carry
+#: ~1e-8..1e-9 on policies that are exactly 0 at the optimum, so 1e-7 separates them.
+ENTROPY_SUPPORT_ATOL = 1e-7
+
+#: Mixing weights ``η`` of the uniform law in Eve's candidate forecasts (upper bounds):
+#: ``η = 0`` is the exact posterior; tiny ``η > 0`` keep the log-loss finite where the
+#: posterior has a zero that another policy can hit, at a cost ``O(η)`` in the bound.
+_SMOOTHING_ETAS = (0.0, 1e-14, 1e-12, 1e-10, 1e-8, 1e-6)
+
+#: Newton polish stops when the gradient over the support is flat to this: a few ulps of
+#: the payoffs (order 1..10), i.e. the KKT conditions hold to machine precision.
+_NEWTON_GRADIENT_ATOL = 1e-13
 _ENTROPY_SOLVERS = ("CLARABEL", "SCS")
 #: Interior-point tolerances tighter than the defaults (1e-8): the certificate's upper bound
 #: is first-order in the error of x*, so x* must be accurate to ~1e-7 for a 1e-6 gap.
@@ -121,7 +144,7 @@ class EntropyEquilibrium:
     status: str
     method: str = "entropy"
 
-    def bob_support(self, atol: float = 1e-7) -> dict[str, float]:
+    def bob_support(self, atol: float = ENTROPY_SUPPORT_ATOL) -> dict[str, float]:
         return {
             policy_label(s): float(p)
             for s, p in zip(self.tables.policies, self.bob_strategy, strict=True)
@@ -133,7 +156,7 @@ def solve_entropy_game(
     game: TimingGame,
     *,
     solver: str = "CLARABEL",
-    tol: float = 1e-6,
+    tol: float = DEFAULT_ENTROPY_TOL,
     tables: GameTables | None = None,
 ) -> EntropyEquilibrium:
     """Value of the entropy game, ``max_x R'x + ε sum_t H_x(s(t) | y(0..L_t))``.
@@ -154,7 +177,9 @@ def solve_entropy_game(
     """
     _check_solver(solver, _ENTROPY_SOLVERS)
     tol = check_real(tol, "tol", low=0.0)
-    tab = game_tables(game) if tables is None else tables
+    if not isinstance(game, TimingGame):
+        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
+    tab = game_tables(game) if tables is None else _check_tables(tables)
     if tab.game is not game:
         raise ValueError("tables were computed for a different game")
     B, K, S = tab.flat_joint.shape
@@ -187,7 +212,7 @@ def solve_entropy_game(
     uniform = np.full(B, 1.0 / B)
     best_q, upper = None, math.inf
     for c in candidates:
-        for eta in (0.0, 1e-14, 1e-12, 1e-10, 1e-8, 1e-6):
+        for eta in _SMOOTHING_ETAS:
             q = posterior_forecast(tab, (1.0 - eta) * c + eta * uniform)
             ub = float(entropy_payoff_against(tab, q).max())
             if best_q is None or ub < upper:
@@ -198,7 +223,8 @@ def solve_entropy_game(
 
 
 def _newton_polish(
-    tab: GameTables, x: NDArray[np.float64], *, support_tol: float = 1e-7, iters: int = 30
+    tab: GameTables, x: NDArray[np.float64], *, support_tol: float = ENTROPY_SUPPORT_ATOL,
+    iters: int = 30,
 ) -> NDArray[np.float64] | None:
     """Refine the interior-point solution by Newton's method on the KKT system of
     ``max f`` restricted to the support ``A = {x > support_tol}`` and ``sum x_A = 1``:
@@ -217,7 +243,7 @@ def _newton_polish(
         full[:] = 0.0
         full[A] = xa
         g = entropy_payoff_against(tab, posterior_forecast(tab, full))[A]
-        if g.max() - g.min() < 1e-13:
+        if g.max() - g.min() < _NEWTON_GRADIENT_ATOL:
             break
         J = np.einsum("a,aks->ks", xa, W)
         m = J.sum(axis=1)

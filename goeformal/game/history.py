@@ -116,6 +116,8 @@ def evaluate_history_dependent(
     >>> ev.n_histories, round(ev.reward, 6)
     (8, 2.366667)
     """
+    if not isinstance(game, TimingGame):
+        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
     if not callable(chooser):
         raise ValueError(f"chooser must be callable, got {type(chooser).__name__}")
     max_histories = check_int(max_histories, "max_histories", low=1)

@@ -65,9 +65,24 @@ DEFAULT_MAX_ENTRIES = 10_000_000
 #: Default certificate tolerance on the duality gap and on every deviation gain.
 DEFAULT_TOL = 1e-7
 
+#: A policy is "in Bob's support" above this probability: HiGHS returns vertex solutions
+#: whose zero entries are exact or round-off of ~1e-15, far below 1e-9.
+SUPPORT_ATOL = 1e-9
+
+#: A column of the explicit matrix is in Eve's mixture above this probability (her dual
+#: weights are exact zeros or round-off of a few ulps; 1e-12 keeps every real atom).
+MIX_SUPPORT_ATOL = 1e-12
+
 LPSolver = Literal["HIGHS", "CLARABEL"]
 _LP_SOLVERS = ("HIGHS", "CLARABEL")
 Form = Literal["dantzig", "paper-equality"]
+
+
+def _check_tables(tables: object) -> GameTables:
+    if not isinstance(tables, GameTables):
+        raise ValueError(f"tables must be a GameTables (see game_tables), got "
+                         f"{type(tables).__name__}")
+    return tables
 
 
 def _check_solver(solver: str, allowed: tuple[str, ...] = _LP_SOLVERS) -> str:
@@ -206,7 +221,7 @@ class Equilibrium:
     status: str
     eve_mixture: dict[int, float] | None = field(default=None)
 
-    def bob_support(self, atol: float = 1e-9) -> dict[str, float]:
+    def bob_support(self, atol: float = SUPPORT_ATOL) -> dict[str, float]:
         """``{"1,2,1": probability}`` over the policies played with probability ``> atol``."""
         return {
             policy_label(s): float(p)
@@ -338,6 +353,7 @@ def payoff_matrix(tables: GameTables, *, max_entries: int = DEFAULT_MAX_ENTRIES)
         If ``rows x columns > max_entries`` (the message gives the size; lower the
         horizon, ``D``, ``|S|`` or ``T_max``, or raise ``max_entries``).
     """
+    _check_tables(tables)
     max_entries = check_int(max_entries, "max_entries", low=1)
     rows, cols = payoff_matrix_shape(tables)
     if rows * cols > max_entries:
@@ -373,7 +389,7 @@ def solve_explicit(
     q = pm.column_marginals(sol.col_strategy)
     cert = certify(tables, sol.value, sol.row_strategy, q, primal=sol.primal, dual=sol.dual,
                    tol=tol)
-    mix = {int(j): float(p) for j, p in enumerate(sol.col_strategy) if p > 1e-12}
+    mix = {int(j): float(p) for j, p in enumerate(sol.col_strategy) if p > MIX_SUPPORT_ATOL}
     return Equilibrium(
         sol.value, sol.row_strategy, q, cert, tables, "explicit", solver, sol.status, mix
     )
@@ -401,6 +417,7 @@ def solve_compact(
     is irrelevant and her MAP response to ``x`` is returned.
     """
     _check_solver(solver)
+    _check_tables(tables)
     tol = check_real(tol, "tol", low=0.0)
     B, K, S = tables.flat_joint.shape
     eps = tables.game.epsilon
@@ -466,7 +483,9 @@ def solve_equilibrium(
     if method not in ("compact", "explicit"):
         raise ValueError(f"method must be 'compact' or 'explicit', got {method!r}")
     _check_solver(solver)
-    tab = game_tables(game) if tables is None else tables
+    if not isinstance(game, TimingGame):
+        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
+    tab = game_tables(game) if tables is None else _check_tables(tables)
     if tab.game is not game:
         raise ValueError("tables were computed for a different game")
     if method == "explicit":

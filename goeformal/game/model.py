@@ -31,13 +31,15 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import check_int, check_real
+from goeformal._validation import _as_float_array, as_int_array, check_int, check_real
 from goeformal.chains import MarkovSource
 from goeformal.scheduling import SchedulingProblem, TimingPolicy
 
 __all__ = [
     "DEFAULT_MAX_OBSERVATIONS",
     "DEFAULT_MAX_POLICIES",
+    "DEFAULT_MAX_TABLE_ENTRIES",
+    "MAX_PAYOFF_SCALE",
     "GameTables",
     "Pattern",
     "TimingGame",
@@ -59,6 +61,18 @@ DEFAULT_MAX_POLICIES = 20_000
 
 #: Largest total number of Eve observations ``sum_t K_t`` (pairs ``(t, pattern)``).
 DEFAULT_MAX_OBSERVATIONS = 200_000
+
+#: Largest working array (float64 entries) :func:`game_tables` will allocate: the filters
+#: ``(K_t, B, |S|, |S| T_max)`` and the transitions ``(B, |S| T_max, |S| T_max)``. 2e8 is
+#: 1.6 GB per array (about 6 GB peak): it keeps the largest instances of docs/game.md
+#: solvable and refuses, before allocating, those that would exhaust memory.
+DEFAULT_MAX_TABLE_ENTRIES = 200_000_000
+
+#: Largest payoff scale ``horizon (1 + β + ε)`` of a :class:`TimingGame`. Near 1e9 the
+#: spacing of float64 numbers (1.2e-7) exceeds the LP certificate tolerance
+#: ``goeformal.game.lp.DEFAULT_TOL = 1e-7``, so no equilibrium could be certified (and
+#: HiGHS fails outright near 1e18).
+MAX_PAYOFF_SCALE = 1e9
 
 
 def policy_label(sigma: ArrayLike | TimingPolicy) -> str:
@@ -124,6 +138,13 @@ class TimingGame:
         object.__setattr__(self, "beta", check_real(self.beta, "beta", low=0.0))
         object.__setattr__(self, "epsilon", check_real(self.epsilon, "epsilon", low=0.0))
         object.__setattr__(self, "t_max", check_int(self.t_max, "t_max", low=1))
+        scale = self.horizon * (1.0 + self.beta + self.epsilon)
+        if scale > MAX_PAYOFF_SCALE:
+            raise ValueError(
+                f"beta and epsilon too large: payoffs of order horizon * (1 + beta + epsilon) "
+                f"= {scale:.3g} > MAX_PAYOFF_SCALE={MAX_PAYOFF_SCALE:g} cannot be certified in "
+                "float64; lower beta, epsilon or horizon"
+            )
 
     @property
     def n_states(self) -> int:
@@ -231,8 +252,13 @@ class GameTables:
 def _as_policies(game: TimingGame, policies: ArrayLike | None, max_policies: int) -> NDArray:
     if policies is None:
         return game.policies(max_policies=max_policies)
-    rows = [p.sigma if isinstance(p, TimingPolicy) else p for p in policies]  # type: ignore[union-attr]
-    arr = np.array(rows, dtype=np.int64)
+    try:
+        rows = [p.sigma if isinstance(p, TimingPolicy) else p for p in policies]  # type: ignore[union-attr]
+    except TypeError:
+        raise ValueError(
+            f"policies must be a sequence of policies, got {type(policies).__name__}"
+        ) from None
+    arr = as_int_array(rows, "policies", ndim=2) if rows else np.empty((0,), np.int64)
     if arr.ndim != 2 or arr.shape[1] != game.n_states or arr.shape[0] == 0:
         raise ValueError(
             f"policies must be a non-empty (k, {game.n_states}) array of intervals, "
@@ -290,6 +316,7 @@ def game_tables(
     policies: ArrayLike | Sequence[TimingPolicy] | None = None,
     max_policies: int = DEFAULT_MAX_POLICIES,
     max_observations: int = DEFAULT_MAX_OBSERVATIONS,
+    max_table_entries: int = DEFAULT_MAX_TABLE_ENTRIES,
 ) -> GameTables:
     """Exact tables ``R`` and ``W`` of the game (no sampling).
 
@@ -308,12 +335,41 @@ def game_tables(
     max_policies, max_observations : int
         Refuse (``ValueError``) when Bob has more policies, or Eve more information sets
         ``(t, pattern)``, than this.
+    max_table_entries : int
+        Refuse (``ValueError``, before allocating) when a working array would hold more
+        float64 entries than this (:data:`DEFAULT_MAX_TABLE_ENTRIES`).
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.3, 0.7]]), horizon=3, D=0,
+    ...                beta=0.5, epsilon=1.0, t_max=2)
+    >>> tab = game_tables(g)
+    >>> tab.labels(), tab.counts
+    (['1,1', '1,2', '2,1', '2,2'], (1, 2, 3))
+    >>> tab.patterns[2]                  # what Eve may have seen by step 2: pull steps
+    ((0, 2), (0, 1), (0, 1, 2))
+    >>> tab.reward.round(4).tolist(), tab.flat_joint.shape
+    ([1.5, 1.565, 1.83, 1.85], (4, 6, 2))
     """
+    if not isinstance(game, TimingGame):
+        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
     max_policies = check_int(max_policies, "max_policies", low=1)
     max_observations = check_int(max_observations, "max_observations", low=1)
+    max_table_entries = check_int(max_table_entries, "max_table_entries", low=1)
     pols = _as_policies(game, policies, max_policies)
     S, T, N = game.n_states, game.t_max, game.horizon
     B, Z = pols.shape[0], S * T
+
+    def check_size(what: str, size: int) -> None:
+        if size > max_table_entries:
+            raise ValueError(
+                f"the exact tables need an array of {what} = {size} floats > "
+                f"max_table_entries={max_table_entries}; lower horizon, D, n_states or t_max, "
+                "or raise max_table_entries"
+            )
+
+    check_size(f"B x (|S| T_max)^2 = {B} x {Z}^2", B * Z * Z)
     A = _transitions(np.asarray(game.source.P), pols, T)
     is_pull = (np.arange(Z) % T) == 0
     emit = np.stack([~is_pull, is_pull]).astype(float)  # emit[y, z]
@@ -336,6 +392,8 @@ def game_tables(
         levels.append([p for p, k in zip(pats, keep, strict=True) if k])
         alphas.append(child[keep])
         keeps.append(keep)
+        K = len(levels[-1])
+        check_size(f"K x B x |S| x |S| T_max = {K} x {B} x {S} x {Z} (step {m})", K * B * S * Z)
         total += len(levels[-1])
         if total > max_observations:
             raise ValueError(
@@ -370,11 +428,21 @@ def game_tables(
 # --------------------------------------------------------------------------- payoffs
 
 
+#: Slack on a mixture's negative entries: round-off of an LP solution (a few ulps of 1).
+MIXTURE_NEG_ATOL = 1e-9
+
+#: Slack on a mixture's total mass: LP/conic solvers return primal solutions feasible to
+#: about 1e-8..1e-7 (their default feasibility tolerances), so 1e-6 accepts them.
+MIXTURE_SUM_ATOL = 1e-6
+
+
 def _as_mixture(tables: GameTables, x: ArrayLike) -> NDArray[np.float64]:
-    x = np.asarray(x, dtype=float)
+    if not isinstance(tables, GameTables):
+        raise ValueError(f"tables must be a GameTables, got {type(tables).__name__}")
+    x = _as_float_array(x, "x")
     if x.shape != (tables.n_policies,):
         raise ValueError(f"x must have shape ({tables.n_policies},), got {x.shape}")
-    if np.any(x < -1e-9) or abs(x.sum() - 1.0) > 1e-6:
+    if np.any(x < -MIXTURE_NEG_ATOL) or abs(x.sum() - 1.0) > MIXTURE_SUM_ATOL:
         raise ValueError("x must be a probability vector over Bob's policies")
     x = np.clip(x, 0.0, None)
     return x / x.sum()

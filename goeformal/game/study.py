@@ -84,7 +84,21 @@ def benchmark(
         ``policies`` (labels of the stationary schedulers) and ``game`` (parameters).
         A history-dependent strategy is outside the game's strategy set, so its gap may be
         negative.
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> src = MarkovSource([[0.8, 0.2, 0.0], [0.1, 0.6, 0.3], [0.3, 0.0, 0.7]])
+    >>> b = benchmark(TimingGame(src, horizon=3, D=1, beta=0.3, epsilon=1.0, t_max=2))
+    >>> round(b["value"], 6), b["certificate"]["passed"], b["policies"]["mpi"]
+    (0.630833, True, '2,1,1')
+    >>> {k: round(v, 4) for k, v in b["gaps"].items() if v is not None}
+    {'mpi': 0.6008, 'pp': 0.0058, 'best_pure': 0.0058}
     """
+    if not isinstance(game, TimingGame):
+        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
+    if chooser is not None and not callable(chooser):
+        raise ValueError(f"chooser must be callable or None, got {type(chooser).__name__}")
     check_real(gamma, "gamma", low=0.0, high=1.0, high_open=True)
     if payoff not in ("accuracy", "entropy"):
         raise ValueError(f"payoff must be 'accuracy' or 'entropy', got {payoff!r}")

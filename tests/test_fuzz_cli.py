@@ -1,0 +1,374 @@
+"""Robustness of the command line (issue 9): bad options, clean JSON, Ctrl-C, determinism.
+
+* every subcommand with bad options exits non-zero with one ``error: ...`` line on stderr
+  naming the option, and nothing on stdout (no traceback unless ``--debug``);
+* ``--json`` prints valid JSON and nothing else (a real subprocess for ``game``, whose
+  HiGHS banner is written by C++ to file descriptor 1);
+* Ctrl-C during ``reproduce`` exits 130 with ``error: interrupted`` and leaves no
+  half-written file (no ``*.tmp``; every CSV parses completely);
+* same seed => bit-identical tables in fresh processes (different hash seeds, 1 or 2
+  workers).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from goeformal.cli import main
+
+CLI = [sys.executable, "-m", "goeformal.cli"]
+FUZZ = settings(
+    max_examples=15,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=list(HealthCheck),
+)
+
+
+def run(capsys, *args: str) -> tuple[int, str, str]:
+    rc = main(list(args))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def assert_one_line_error(rc: int, out: str, err: str, *needles: str) -> None:
+    assert rc != 0, (out, err)
+    assert out == "", out
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    assert any(n in lines[0] for n in needles), (needles, lines[0])
+
+
+@pytest.fixture
+def chains(tmp_path):
+    """User chain files: a good one, a non-stochastic one, broken JSON, a one-state one."""
+    files = {
+        "good": {"P": [[0.7, 0.3], [0.4, 0.6]]},
+        "bad_rows": {"P": [[0.5, 0.6], [0.5, 0.5]]},
+        "nan": [[0.5, "x"], [0.5, 0.5]],
+        "no_P": {"Q": [[1.0]]},
+        "one_state": {"P": [[1.0]]},
+        "bad_mu0": {"P": [[0.7, 0.3], [0.4, 0.6]], "mu0": [0.5, 0.6]},
+    }
+    paths = {}
+    for k, v in files.items():
+        paths[k] = tmp_path / f"{k}.json"
+        paths[k].write_text(json.dumps(v))
+    paths["broken"] = tmp_path / "broken.json"
+    paths["broken"].write_text("{not json")
+    paths["missing"] = tmp_path / "missing.json"
+    return paths
+
+
+# --------------------------------------------------------------------------- bad options
+
+BAD = [
+    # chain
+    (("chain", "--states", "0"), "n_states"),
+    (("chain", "--states", "x"), "--states"),
+    (("chain", "--states", "1000000"), "n_states"),
+    (("chain", "--theta", "nan"), "theta"),
+    (("chain", "--theta", "-inf"), "theta"),
+    (("chain", "--theta", "-1"), "theta"),
+    (("chain", "--eps", "0"), "eps"),
+    (("chain", "--eps", "1.5"), "eps"),
+    (("chain", "--theta-reading", "bogus"), "--theta-reading"),
+    (("chain", "--bogus"), "bogus"),
+    (("chain", "extra"), "extra"),
+    # schedule
+    (("schedule", "--beta", "-1"), "beta"),
+    (("schedule", "--beta", "nan"), "beta"),
+    (("schedule", "--beta", "1e306"), "beta"),
+    (("schedule", "--gamma", "1"), "gamma"),
+    (("schedule", "--gamma", "-0.5"), "gamma"),
+    (("schedule", "--tmax", "0"), "t_max"),
+    (("schedule", "--tmax", "1000000000"), "t_max"),
+    (("schedule", "--tmax", "2.5"), "--tmax"),
+    (("schedule", "--states", "-3"), "n_states"),
+    # leakage
+    (("leakage", "--D", "-1"), "D"),
+    (("leakage", "--D", "x"), "--D"),
+    (("leakage", "--steps", "0"), "n_steps"),
+    (("leakage", "--seed", "-1"), "seed"),
+    (("leakage", "--policy", "ade"), "--policy"),
+    (("leakage", "--method", "x"), "--method"),
+    (("leakage", "--states", "1"), "mu_entropy"),
+    # game
+    (("game", "--horizon", "0"), "horizon"),
+    (("game", "--D", "-1"), "D"),
+    (("game", "--epsilon", "-1"), "epsilon"),
+    (("game", "--epsilon", "nan"), "epsilon"),
+    (("game", "--beta", "-1"), "beta"),
+    (("game", "--beta", "1e20"), "beta"),
+    (("game", "--tmax", "0"), "t_max"),
+    (("game", "--gamma", "1"), "gamma"),
+    (("game", "--payoff", "x"), "--payoff"),
+    (("game", "--method", "x"), "--method"),
+    (("game", "--solver", "x"), "--solver"),
+    (("game", "--l-min", "0.9"), "l_min"),
+    (("game", "--l-max", "2"), "l_max"),
+    (("game", "--eve", "x"), "--eve"),
+    (("game", "--states", "12"), "max_policies"),  # size guard: 3^12 policies
+    (("game", "--states", "2", "--tmax", "2", "--horizon", "60"), "max_observations"),
+    (("game", "--states", "1"), "mu_entropy"),  # ADE needs the leakage
+    # figure
+    (("figure",), "which"),
+    (("figure", "1"), "which"),
+    (("figure", "3", "--seed", "-1"), "seed"),
+    (("figure", "3", "--jobs", "0"), "jobs"),
+    (("figure", "7", "--jobs", "-2"), "jobs"),
+    (("figure", "3", "--backend", "x"), "backend"),
+    (("figure", "7", "--backend", "dask"), "scheduler"),
+    (("figure", "2", "--gamma", "2"), "gamma"),
+    (("figure", "3", "--eve", "x"), "--eve"),
+    (("figure", "3", "--method", "x"), "--method"),
+    (("figure", "3", "--theta-reading", "x"), "--theta-reading"),
+    # reproduce
+    (("reproduce", "--jobs", "0"), "jobs"),
+    (("reproduce", "--seed", "-1"), "seed"),
+    (("reproduce", "--backend", "x"), "backend"),
+    (("reproduce", "--backend", "dask"), "scheduler"),
+    (("reproduce", "--gamma", "1"), "gamma"),
+    (("reproduce", "--bogus"), "bogus"),
+    (("reproduce", "--chain", "x.json"), "chain"),
+    # no such command
+    (("bogus",), "bogus"),
+]
+
+
+@pytest.mark.parametrize(("args", "needle"), BAD, ids=lambda v: " ".join(v) if isinstance(
+    v, tuple) else None)
+def test_bad_options_give_one_error_line(capsys, tmp_path, args, needle):
+    extra = ("--out", str(tmp_path / "out")) if args[0] in ("figure", "reproduce") else ()
+    if args == ("figure",):
+        extra = ()
+    rc, out, err = run(capsys, *args, *extra)
+    assert_one_line_error(rc, out, err, needle)
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+@pytest.mark.parametrize("cmd", ["chain", "schedule", "leakage", "game", "figure 3", "figure 7"])
+@pytest.mark.parametrize(
+    ("which", "needle"),
+    [
+        ("missing", "does not exist"),
+        ("broken", "not valid JSON"),
+        ("bad_rows", "row-stochastic"),
+        ("nan", "P must be"),
+        ("no_P", "'P'"),
+        ("bad_mu0", "mu0"),
+    ],
+)
+def test_bad_chain_files_give_one_error_line(capsys, tmp_path, chains, cmd, which, needle):
+    extra = ("--out", str(tmp_path / "out")) if cmd.startswith("figure") else ()
+    rc, out, err = run(capsys, *cmd.split(), "--chain", str(chains[which]), *extra)
+    assert_one_line_error(rc, out, err, needle)
+
+
+def test_one_state_user_chain(capsys, chains):
+    """Valid for the chain summary and the schedule; the leakage is undefined (H(μ) = 0)."""
+    rc, out, _ = run(capsys, "chain", "--chain", str(chains["one_state"]), "--json")
+    assert rc == 0 and json.loads(out)["stationary_entropy"] == 0.0
+    rc, out, _ = run(capsys, "schedule", "--chain", str(chains["one_state"]), "--json")
+    assert rc == 0 and json.loads(out)["sigma"] == [10]
+    rc, out, err = run(capsys, "leakage", "--chain", str(chains["one_state"]))
+    assert_one_line_error(rc, out, err, "mu_entropy")
+
+
+def test_debug_shows_the_traceback(capsys):
+    with pytest.raises(ValueError, match="beta"):
+        main(["--debug", "schedule", "--states", "4", "--beta", "-1"])
+    rc, out, err = run(capsys, "schedule", "--states", "4", "--beta", "-1")
+    assert_one_line_error(rc, out, err, "beta")
+
+
+# numeric options: (command, option, name in the message, bad values)
+NUMERIC = [
+    ("chain", "--states", "n_states", st.integers(max_value=0)),
+    ("chain", "--theta", "theta", st.floats(max_value=0.0) | st.just(math.nan)),
+    ("chain", "--eps", "eps", st.floats(max_value=0.0) | st.floats(min_value=1.0)),
+    ("schedule", "--beta", "beta",
+     st.floats(max_value=-1e-300) | st.sampled_from([math.nan, math.inf])),
+    ("schedule", "--gamma", "gamma", st.floats(min_value=1.0) | st.floats(max_value=-1e-300)),
+    ("schedule", "--tmax", "t_max", st.integers(max_value=0)),
+    ("leakage", "--D", "D", st.integers(max_value=-1)),
+    ("leakage", "--steps", "n_steps", st.integers(max_value=0)),
+    ("leakage", "--seed", "seed", st.integers(max_value=-1)),
+    ("game", "--horizon", "horizon", st.integers(max_value=0)),
+    ("game", "--epsilon", "epsilon", st.floats(max_value=-1e-300) | st.just(math.inf)),
+    ("game", "--l-max", "l_max", st.floats(min_value=1.0 + 1e-9) | st.floats(max_value=0.39)),
+    ("figure", "--jobs", "jobs", st.integers(max_value=0)),
+    ("reproduce", "--seed", "seed", st.integers(max_value=-1)),
+]
+
+
+@pytest.mark.parametrize(("cmd", "option", "name", "values"), NUMERIC,
+                         ids=[f"{c} {o}" for c, o, _, _ in NUMERIC])
+@FUZZ
+@given(data=st.data())
+def test_fuzzed_numeric_options(capsys, tmp_path_factory, cmd, option, name, values, data):
+    value = data.draw(values)
+    args = [cmd, *(["3"] if cmd == "figure" else []), option, str(value)]
+    if cmd in ("chain", "schedule", "leakage"):
+        args += ["--states", "6"] if option != "--states" else []
+    if cmd in ("figure", "reproduce"):
+        args += ["--out", str(tmp_path_factory.mktemp("out"))]
+    rc, out, err = run(capsys, *args)
+    assert_one_line_error(rc, out, err, name, option)
+
+
+# --------------------------------------------------------------------------- JSON output
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("chain", "--states", "5", "--json"),
+        ("chain", "--states", "1", "--json"),
+        ("schedule", "--states", "5", "--tmax", "3", "--json"),
+        ("leakage", "--states", "5", "--steps", "3", "--D", "5", "--json"),  # η_E undefined
+        ("game", "--states", "2", "--tmax", "2", "--horizon", "3", "--json"),
+    ],
+    ids=lambda v: " ".join(v),
+)
+def test_json_is_valid_and_alone(capsys, args):
+    rc, out, _err = run(capsys, *args)
+    assert rc == 0
+    assert out.endswith("\n") and out.count("\n") == 1
+    json.loads(out)  # strict: NaN/inf would not parse with allow_nan=False upstream
+
+
+def test_game_json_subprocess_has_no_solver_banner(chains):
+    """HiGHS writes its banner from C++ to fd 1: only a real process sees it."""
+    for extra in ((), ("--chain", str(chains["good"]), "--payoff", "entropy")):
+        res = subprocess.run(
+            [*CLI, "game", "--states", "2", "--tmax", "2", "--horizon", "4", "--json", *extra],
+            capture_output=True, text=True, timeout=120,
+        )
+        assert res.returncode == 0, res.stderr
+        assert res.stdout.count("\n") == 1
+        d = json.loads(res.stdout)
+        assert d["certificate"]["passed"] is True
+        assert "HiGHS" not in res.stdout and "Running" not in res.stdout
+
+
+# --------------------------------------------------------------------------- Ctrl-C
+
+EXPECTED_ROWS = {
+    "fig2_schedule.csv": 80,
+    "fig3_leakage_episode.csv": 600,
+    "fig4-6_grid.csv": 240,
+    "fig7_delay.csv": 12,
+}
+
+
+def _wait_for(path: Path, proc: subprocess.Popen, timeout: float) -> None:
+    t0 = time.monotonic()
+    while not path.exists() and proc.poll() is None and time.monotonic() - t0 < timeout:
+        time.sleep(0.1)
+
+
+@pytest.mark.parametrize(
+    ("jobs", "after", "whole_group"),
+    [
+        ("1", "fig2_schedule.csv", True),  # a terminal's Ctrl-C: the whole process group
+        ("2", "fig3_leakage_episode.csv", False),  # `kill -INT`: the parent only, pool busy
+    ],
+)
+def test_ctrl_c_during_reproduce(tmp_path, jobs, after, whole_group):
+    out = tmp_path / "res"
+    proc = subprocess.Popen(
+        [*CLI, "reproduce", "--quick", "--out", str(out), "--jobs", jobs],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+    try:
+        time.sleep(3.0)
+        _wait_for(out / after, proc, timeout=60)
+        time.sleep(0.5)
+        assert proc.poll() is None, "reproduce finished before it could be interrupted"
+        if whole_group:
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        stdout, stderr = proc.communicate(timeout=30)
+        assert time.monotonic() - t0 < 10, "Ctrl-C took too long to stop the run"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == 130, stderr
+    assert stdout == ""
+    assert stderr.strip().splitlines()[-1] == "error: interrupted"
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr
+    assert not list(out.rglob("*.tmp*")), sorted(p.name for p in out.iterdir())
+    assert not (out / "summary.json").exists()
+    assert (out / after).is_file()
+    for path in out.glob("*.csv"):
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+        header, body = rows[0], rows[1:]
+        assert len(body) == EXPECTED_ROWS[path.name], path.name
+        assert all(len(r) == len(header) for r in body), path.name
+
+
+# --------------------------------------------------------------------------- determinism
+
+TABLES = """
+import hashlib, sys
+from pathlib import Path
+from goeformal.cli import _write_csv
+from goeformal.experiments import figure2_table, grid_table
+out, jobs = Path(sys.argv[1]), int(sys.argv[2])
+thetas, betas = (2.0, 32.0), (0.6, 1.4)
+_write_csv(figure2_table(thetas, betas), out / "fig2.csv")
+_write_csv(grid_table(2, 40, 7, thetas=thetas, betas=betas, jobs=jobs), out / "grid.csv")
+for name in ("fig2.csv", "grid.csv"):
+    print(name, hashlib.sha256((out / name).read_bytes()).hexdigest())
+"""
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_tables_are_bit_identical_in_fresh_processes(tmp_path):
+    """`figure 3` twice, and figure2_table / grid_table with 1 and 2 workers, each in a
+    fresh interpreter with a different hash seed: byte-identical CSVs."""
+    procs = []
+    for k, hashseed in enumerate(("1", "2")):
+        env = {**os.environ, "PYTHONHASHSEED": hashseed}
+        (tmp_path / f"f{k}").mkdir()
+        (tmp_path / f"t{k}").mkdir()
+        procs.append(subprocess.Popen(
+            [*CLI, "figure", "3", "--seed", "5", "--out", str(tmp_path / f"f{k}"), "--json"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        ))
+        procs.append(subprocess.Popen(
+            [sys.executable, "-c", TABLES, str(tmp_path / f"t{k}"), str(k + 1)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        ))
+    results = [p.communicate(timeout=300) for p in procs]
+    for p, (_out, err) in zip(procs, results, strict=True):
+        assert p.returncode == 0, err
+    json.loads(results[0][0])  # figure --json: one JSON document on stdout
+    fig3 = [_digest(tmp_path / f"f{k}" / "fig3_leakage_episode.csv") for k in (0, 1)]
+    assert fig3[0] == fig3[1]
+    assert results[1][0] == results[3][0]  # same fig2 and grid digests, 1 vs 2 workers
+    assert results[1][0].count("\n") == 2
