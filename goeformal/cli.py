@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import os
 import sys
 import time
@@ -180,7 +179,7 @@ def leakage(
     out = {
         "mean_leakage": s["mean_leakage"],
         "max_leakage": s["max_leakage"],
-        "eve_accuracy": None if math.isnan(s["eve_accuracy"]) else s["eve_accuracy"],
+        "eve_accuracy": s["eve_accuracy"],
         "bob_accuracy": s["bob_accuracy"],
         "mean_reward": s["mean_reward"],
         "transmission_rate": s["transmission_rate"],

@@ -79,11 +79,11 @@ class EpisodeResult:
     mode: NDArray[np.int64]
     D: int
 
-    def summary(self, l_max: float | None = None) -> dict[str, float]:
+    def summary(self, l_max: float | None = None) -> dict[str, float | None]:
         """Mean reward, η_B, η_E, mean/max leakage, transmission rate (and, given
-        ``l_max``, the fraction of steps with leakage above it). ``eve_accuracy`` is NaN,
-        by design, when no step is judged (``n_steps <= D``: Eve never saw ``D`` more
-        steps); the CLI prints it as ``null``."""
+        ``l_max``, the fraction of steps with leakage above it). ``eve_accuracy`` is
+        ``None`` when no step is judged (``n_steps <= D``: Eve never saw ``D`` more steps);
+        sweep configurations require ``n_steps > D`` so their tables are always defined."""
         judged = self.eve_guess >= 0
         out = {
             "mean_reward": float(self.rewards.mean()),
@@ -91,7 +91,7 @@ class EpisodeResult:
             "eve_accuracy": (
                 float(np.mean(self.eve_guess[judged] == self.states[judged]))
                 if judged.any()
-                else math.nan
+                else None
             ),
             "mean_leakage": float(self.leakage.mean()),
             "max_leakage": float(self.leakage.max()),
@@ -255,6 +255,11 @@ class Config:
         if self.policy not in ("pp", "mpi", "ade"):
             raise ValueError(f"policy must be 'pp', 'mpi' or 'ade', got {self.policy!r}")
         check_int(self.n_steps, "n_steps", low=1)
+        if self.n_steps <= self.setting.D:
+            raise ValueError(
+                f"n_steps must be > D={self.setting.D} so that Eve's accuracy is defined, "
+                f"got {self.n_steps}"
+            )
 
 
 @lru_cache(maxsize=256)
