@@ -464,7 +464,7 @@ class EveTracker:
         last = self._epochs[-1]
         u = self.n - last.t
         if not pull:
-            if not last.blind and not np.any(last.f[last.tau_table > u] > 0):
+            if not last.blind and not (last.f[last.tau_table > u] > 0).any():
                 self._impossible(f"no pull for {u} steps after step {last.t}")
                 last.blind = True
             self._prune()
@@ -475,7 +475,7 @@ class EveTracker:
                 self.n, f"interval {u} exceeds t_max={self.model.t_max}"
             )
         e = last.f * (last.tau_table == u)
-        if not last.blind and not np.any(e > 0):
+        if not last.blind and not (e > 0).any():
             self._impossible(f"interval {u} after step {last.t} has probability 0")
             last.blind = True
         if last.blind:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from goeformal._validation import as_int_array, check_int, check_real
@@ -57,6 +58,10 @@ DEFAULT_GAMMA = 0.99
 #: Default MPI tolerance ``eps``: stop when ``span(T V - V) < eps (1 - γ) / γ``, which
 #: guarantees the greedy policy is ``eps``-optimal (Puterman 1994, Thm 6.6.6).
 DEFAULT_TOL = 1e-10
+
+#: Density below which the stacked pull rows are stored as a CSR matrix (sparse products
+#: win over dense ones well before 30 % fill; measured in docs/performance.md).
+SPARSE_DENSITY = 0.3
 
 #: Absolute slack when comparing values that are equal in exact arithmetic (round-off of
 #: a few hundred floating-point operations on numbers of order 1 / (1 - γ)).
@@ -180,6 +185,22 @@ class SchedulingProblem:
         return self.source.matrix_powers(self.t_max)
 
     @cached_property
+    def pull_rows(self) -> NDArray[np.float64] | sp.csr_matrix:
+        """Row ``s * t_max + Δ - 1`` is row ``s`` of ``P^Δ``: the law of the state received
+        by a pull at age ``Δ``. Stored sparse when less than :data:`SPARSE_DENSITY` of it is
+        non-zero (the paper's chain at ``|S| = 300``: 8 %), so the Bellman operator costs
+        ``O(nnz)`` instead of ``O(|S|^2 t_max)``."""
+        n, T = self.n_states, self.t_max
+        rows = np.ascontiguousarray(self.powers[1:].transpose(1, 0, 2)).reshape(n * T, n)
+        if np.count_nonzero(rows) < SPARSE_DENSITY * rows.size:
+            return sp.csr_matrix(rows)
+        return rows
+
+    def pull_rows_dot(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``X[s, Δ-1] = sum_s' (P^Δ)[s, s'] w(s')``, shape ``(n, t_max)``."""
+        return np.asarray(self.pull_rows @ w).reshape(self.n_states, self.t_max)
+
+    @cached_property
     def map_reward(self) -> NDArray[np.float64]:
         """``m[s, Δ-1] = max_j (P^Δ)[s, j]``: probability Bob's MAP estimate is right."""
         return self.powers[1:].max(axis=2).T.copy()
@@ -194,7 +215,7 @@ class SchedulingProblem:
         """``(Q_wait, Q_pull)``, each ``(n, t_max)``; ``Q_wait[:, -1] = -inf`` (forced pull)."""
         g = self.gamma
         # Q_pull(s, Δ) = 1 - β + γ sum_s' (P^Δ)[s, s'] V(s', 1)
-        q_pull = (1.0 - self.beta) + g * np.einsum("dij,j->id", self.powers[1:], V[:, 0])
+        q_pull = (1.0 - self.beta) + g * self.pull_rows_dot(V[:, 0])
         q_wait = np.full_like(q_pull, -np.inf)
         q_wait[:, :-1] = self.map_reward[:, :-1] + g * V[:, 1:]
         return q_wait, q_pull
@@ -278,14 +299,20 @@ def solve_mpi(
     tol: float = DEFAULT_TOL,
     m: int = 20,
     max_iter: int = 100_000,
+    evaluation: str = "epoch",
 ) -> ScheduleResult:
     """Modified Policy Iteration (Puterman 1994 Sec. 6.5; Talli et al. 2024, Alg. 1).
 
-    Each iteration makes the greedy policy for the current ``V``, then applies that
-    policy's Bellman operator ``m`` times (partial evaluation). Starting from
-    ``V0 = min reward / (1 - γ)`` (a lower bound), the iterates increase monotonically
-    to ``V*``. On convergence the returned values are shifted to the midpoint of the
-    MacQueen bounds, so ``||V - V*|| < tol / 2``.
+    Each iteration makes the greedy policy ``π`` for the current ``V``, then evaluates it
+    partially with ``m`` sweeps, starting from ``V0 = min reward / (1 - γ)`` (a lower
+    bound). ``evaluation="epoch"`` (default) sweeps whole pull epochs: with
+    ``W = V(., 1)``, one sweep is ``W <- c_π + γ^σ P^σ W`` (``σ(s)`` = ``π``'s first pull
+    age in ``s``), then ``V(s, Δ)`` for every age follows from ``W`` in closed form; this
+    is MPI on the semi-Markov decision process of pull epochs (``proofs/mpi_epochs.md``).
+    ``evaluation="step"`` applies the ``(s, Δ)`` policy operator ``T_π`` ``m`` times
+    (textbook MPI). Both stop by the same rule and give the same certificate, which only
+    depends on the final ``V``. On convergence the returned values are shifted to the
+    midpoint of the MacQueen bounds, so ``||V - V*|| < tol / 2``.
 
     Stopping rule: stop as soon as ``span(T V - V) < tol (1 - γ) / γ``; the greedy policy
     is then ``tol``-optimal. The returned ``bellman_residual = ||T V - V||_inf``.
@@ -299,6 +326,8 @@ def solve_mpi(
         Partial-evaluation sweeps per iteration (``m = 0`` is value iteration).
     max_iter : int
         Iteration cap; ``converged=False`` if reached.
+    evaluation : {"epoch", "step"}
+        How the partial evaluation sweeps (see above).
 
     Examples
     --------
@@ -311,6 +340,8 @@ def solve_mpi(
     tol = check_real(tol, "tol", low=0.0, low_open=True)
     m = check_int(m, "m", low=0)
     max_iter = check_int(max_iter, "max_iter", low=1)
+    if evaluation not in ("epoch", "step"):
+        raise ValueError(f"evaluation must be 'epoch' or 'step', got {evaluation!r}")
     n, T = problem.n_states, problem.t_max
     g = problem.gamma
     r_min = min(1.0 - problem.beta, float(problem.map_reward.min()))
@@ -332,8 +363,13 @@ def solve_mpi(
                 V = U + g / (1.0 - g) * 0.5 * (float(diff.max()) + float(diff.min()))
             converged = True
             break
-        for _ in range(m):
-            V = problem.apply_policy(V, pull)
+        if m == 0:
+            continue
+        if evaluation == "step":
+            for _ in range(m):
+                V = problem.apply_policy(V, pull)
+        else:
+            V = _epoch_sweeps(problem, V, pull, m)
     _, pull = problem.bellman(V)
     res = problem.bellman_residual(V)
     return ScheduleResult(
@@ -346,6 +382,37 @@ def solve_mpi(
         method="mpi",
         message="span stopping rule met" if converged else "max_iter reached",
     )
+
+
+def _epoch_sweeps(
+    problem: SchedulingProblem, V: NDArray[np.float64], pull: NDArray[np.bool_], m: int
+) -> NDArray[np.float64]:
+    """``m`` partial-evaluation sweeps of the decision table ``pull`` over pull epochs.
+
+    With ``nxt[s, Δ]`` the first age ``>= Δ`` at which ``pull`` pulls and ``C[s, Δ]`` the
+    discounted wait rewards until then, ``V(s, Δ) = C + γ^(nxt-Δ) (1 - β + γ (P^nxt W)(s))``
+    for ``W = V(., 1)``; a sweep applies that at ``Δ = 1`` to ``W`` itself.
+    """
+    n, T = problem.n_states, problem.t_max
+    g, rp, mr = problem.gamma, 1.0 - problem.beta, problem.map_reward
+    p = pull.copy()
+    p[:, -1] = True
+    nxt = np.empty((n, T), dtype=np.int64)
+    C = np.empty((n, T))
+    nxt[:, -1], C[:, -1] = T - 1, 0.0
+    for d in range(T - 2, -1, -1):
+        nxt[:, d] = np.where(p[:, d], d, nxt[:, d + 1])
+        C[:, d] = np.where(p[:, d], 0.0, mr[:, d] + g * C[:, d + 1])
+    disc = g ** (nxt - np.arange(T)).astype(float)
+    rows = np.arange(n)
+    P_sig = problem.pull_rows[rows * T + nxt[:, 0]]  # row s of P^σ(s)
+    c = C[:, 0] + disc[:, 0] * rp
+    dW = disc[:, 0] * g
+    W = V[:, 0]
+    for _ in range(m):
+        W = c + dW * np.asarray(P_sig @ W).ravel()
+    X = problem.pull_rows_dot(W)
+    return C + disc * (rp + g * X[rows[:, None], nxt])
 
 
 def policy_iteration(problem: SchedulingProblem, *, max_iter: int = 1000) -> ScheduleResult:

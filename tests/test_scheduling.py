@@ -609,3 +609,25 @@ def test_best_periodic_and_metrics_match_closed_forms(theta, beta, reading):
     assert res.bellman_residual < 1e-10
     ref = policy_iteration(pr)
     np.testing.assert_allclose(res.values, ref.values, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_epoch_and_step_partial_evaluation_agree(seed):
+    """Both partial evaluations of solve_mpi reach the same certified optimum."""
+    rng = np.random.default_rng([77, seed])
+    S, T = int(rng.integers(2, 6)), int(rng.integers(2, 6))
+    src = MarkovSource(random_ergodic(S, rng))
+    prob = SchedulingProblem(src, float(rng.uniform(0, 2)), float(rng.uniform(0.5, 0.97)), T)
+    a = solve_mpi(prob, evaluation="epoch")
+    b = solve_mpi(prob, evaluation="step")
+    exact = policy_iteration(prob).values
+    for r in (a, b):
+        assert r.converged
+        np.testing.assert_allclose(r.values, exact, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(prob.evaluate(a.pull), prob.evaluate(b.pull), rtol=0, atol=1e-8)
+
+
+def test_solve_mpi_rejects_unknown_evaluation():
+    prob = SchedulingProblem(MarkovSource([[0.5, 0.5], [0.5, 0.5]]), 0.5, 0.9, 2)
+    with pytest.raises(ValueError, match="evaluation"):
+        solve_mpi(prob, evaluation="sideways")
