@@ -10,7 +10,8 @@ Items (each also checks that goeformal and the peers give the same answer):
    (:func:`~goeformal.eavesdropping.per_step_hmm`); and the whole leakage trace
    ``L_E(n; D = 5)`` (:func:`~goeformal.eavesdropping.leakage_trace`) against peers that
    must re-smooth every prefix.
-2. Bob's MDP: :func:`goeformal.scheduling.solve_mpi` against mdptoolbox's
+2. Bob's MDP: :func:`goeformal.scheduling.solve_mpi` (default ``evaluation="epoch"``,
+   with ``evaluation="step"``, textbook MPI, as a reference line) against mdptoolbox's
    ``PolicyIterationModified`` and quantecon's ``DiscreteDP.solve("modified_policy_
    iteration")``, dense and sparse inputs, ``|S| ∈ {30, 100, 300}``.
 3. The finite game's LP: goeformal's explicit-matrix and compact LPs against nashpy's
@@ -453,133 +454,11 @@ def _sigma_from_actions(actions: Any, S: int, T: int) -> tuple[np.ndarray, np.nd
     return pull.argmax(axis=1) + 1, pull
 
 
-def mpi_proposal_sparse(problem: Any, *, tol: float, m: int,
-                       max_iter: int = 100_000) -> tuple[np.ndarray, np.ndarray, int, bool]:
-    """Proposal A for ``goeformal.scheduling.solve_mpi`` (not in goeformal): the same
-    iterates (same greedy tables, same iteration count, same stopping rule and final
-    MacQueen shift), with
+#: The goeformal variants of item 2: ``solve_mpi``'s default (partial evaluation over pull
+#: epochs) and its textbook ``(s, Δ)`` policy-operator sweeps, a reference line.
+GOE_MPI = {"goeformal": "epoch", "goeformal-step": "step"}
+GOE_MPI_LABELS = {"goeformal": "goeformal", "goeformal-step": "goeformal (textbook MPI)"}
 
-    * the powers stacked once as a ``(|S| T, |S|)`` matrix in ``(s, Δ)`` row order, CSR when
-      under 30 % dense (the paper chain's ``P^1..P^10`` are 8 % dense at ``|S| = 300``), so
-      ``Q_pull`` is one matrix-vector product instead of a dense ``einsum``;
-    * the ``m`` partial-evaluation sweeps done with the greedy policy's own CSR transition
-      matrix, picked by row selection from a stacked (wait, pull) CSR matrix built once:
-      one sparse product and two vector operations per sweep.
-
-    Returns ``(values (|S|, T), pull (|S|, T), iterations, converged)``."""
-    import scipy.sparse as sp
-
-    n, T = problem.n_states, problem.t_max
-    N = n * T
-    g = problem.gamma
-    Prow = np.ascontiguousarray(problem.powers[1:].transpose(1, 0, 2)).reshape(N, n)
-    dense_enough = np.count_nonzero(Prow) >= 0.3 * Prow.size
-    Pc = Prow if dense_enough else sp.csr_matrix(Prow)
-    idx = np.arange(N)
-    to_first = sp.csr_matrix((np.ones(n), (np.arange(n), np.arange(n) * T)), shape=(n, N))
-    shift = sp.csr_matrix((np.ones(N - 1), (idx[:-1], idx[1:])), shape=(N, N))
-    Qsa = sp.vstack([shift, sp.csr_matrix(Prow) @ to_first], format="csr")  # wait; pull
-    rp = 1.0 - problem.beta
-    mr = problem.map_reward
-    rw = np.concatenate([mr[:, :-1], np.full((n, 1), -np.inf)], axis=1).ravel()
-    v = np.full(N, min(rp, float(mr.min())) / (1.0 - g) if g < 1 else 0.0)
-    threshold = tol * (1.0 - g) / g if g > 0 else tol
-
-    def greedy(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        qp = rp + g * (Pc @ v[::T])
-        qw = rw.copy()
-        qw[:-1] += g * v[1:]
-        pull = qp > qw  # ties: no pull, as in goeformal
-        return np.where(pull, qp, qw), pull
-
-    converged = False
-    it = 0
-    for it in range(1, max_iter + 1):  # noqa: B007 - `it` is reported after the loop
-        u, pull = greedy(v)
-        diff = u - v
-        v = u
-        if float(diff.max() - diff.min()) < threshold:
-            if g > 0:
-                v = u + g / (1.0 - g) * 0.5 * (float(diff.max()) + float(diff.min()))
-            converged = True
-            break
-        pull[T - 1 :: T] = True
-        A = Qsa[idx + N * pull]
-        r = np.where(pull, rp, rw)
-        for _ in range(m):
-            v = r + g * (A @ v)
-    _, pull = greedy(v)
-    return v.reshape(n, T), pull.reshape(n, T), it, converged
-
-
-def mpi_proposal_epochs(problem: Any, *, tol: float, m: int,
-                        max_iter: int = 100_000) -> tuple[np.ndarray, np.ndarray, int, bool]:
-    """Proposal B for ``goeformal.scheduling.solve_mpi`` (not in goeformal): the same greedy
-    step and span stopping rule, but the partial evaluation of the greedy policy ``π`` is
-    done on the pull epochs. With ``W = V(., 1)``, the value at a fresh receipt, one sweep
-    is ``W <- c + γ^σ P^σ W`` (an ``|S| x |S|`` product: ``σ(s)`` = first pull age of ``π``
-    in ``s``, ``c(s)`` = discounted wait rewards plus ``γ^(σ-1) (1 - β)``); after ``m``
-    sweeps ``V(s, Δ)`` for every age follows in closed form from ``W`` (wait rewards until
-    ``π``'s next pull ``σ_Δ(s) >= Δ``, then the pull). Each sweep advances a whole epoch
-    instead of one step, so fewer iterations are needed; the iterates differ from
-    standard MPI, the certificate (span of ``T V - V``, MacQueen shift) does not.
-
-    Returns ``(values (|S|, T), pull (|S|, T), iterations, converged)``."""
-    import scipy.sparse as sp
-
-    n, T = problem.n_states, problem.t_max
-    N = n * T
-    g = problem.gamma
-    Prow = np.ascontiguousarray(problem.powers[1:].transpose(1, 0, 2)).reshape(N, n)
-    Pc = Prow if np.count_nonzero(Prow) >= 0.3 * Prow.size else sp.csr_matrix(Prow)
-    rp = 1.0 - problem.beta
-    mr = problem.map_reward
-    V = np.full((n, T), min(rp, float(mr.min())) / (1.0 - g) if g < 1 else 0.0)
-    threshold = tol * (1.0 - g) / g if g > 0 else tol
-    rows = np.arange(n)
-    ages = np.arange(T)
-
-    def greedy(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        qp = rp + g * np.asarray(Pc @ V[:, 0]).reshape(n, T)
-        qw = np.full((n, T), -np.inf)
-        qw[:, :-1] = mr[:, :-1] + g * V[:, 1:]
-        pull = qp > qw
-        return np.where(pull, qp, qw), pull
-
-    converged = False
-    it = 0
-    for it in range(1, max_iter + 1):  # noqa: B007 - `it` is reported after the loop
-        U, pull = greedy(V)
-        diff = U - V
-        V = U
-        if float(diff.max() - diff.min()) < threshold:
-            if g > 0:
-                V = U + g / (1.0 - g) * 0.5 * (float(diff.max()) + float(diff.min()))
-            converged = True
-            break
-        pull[:, -1] = True
-        nxt = np.empty((n, T), dtype=np.int64)  # age index of π's next pull at or after Δ
-        C = np.empty((n, T))  # discounted wait rewards until then
-        nxt[:, -1], C[:, -1] = T - 1, 0.0
-        for d in range(T - 2, -1, -1):
-            p = pull[:, d]
-            nxt[:, d] = np.where(p, d, nxt[:, d + 1])
-            C[:, d] = np.where(p, 0.0, mr[:, d] + g * C[:, d + 1])
-        disc = g ** (nxt - ages).astype(float)
-        P_sig = Pc[rows * T + nxt[:, 0]]  # row s of P^σ(s)
-        c = C[:, 0] + disc[:, 0] * rp
-        dW = disc[:, 0] * g
-        W = V[:, 0]
-        for _ in range(m):
-            W = c + dW * (P_sig @ W)
-        X = np.asarray(Pc @ W).reshape(n, T)
-        V = C + disc * (rp + g * X[rows[:, None], nxt])
-    _, pull = greedy(V)
-    return V, pull, it, converged
-
-
-#: Benchmark-local reference implementations of the proposed ``solve_mpi`` changes.
-PROPOSALS = {"proposal-A": mpi_proposal_sparse, "proposal-B": mpi_proposal_epochs}
 
 def bench_mpi(cfg: dict[str, Any], tol: float, m: int) -> dict[str, Any]:
     import mdptoolbox.mdp as mdptb
@@ -587,35 +466,39 @@ def bench_mpi(cfg: dict[str, Any], tol: float, m: int) -> dict[str, Any]:
     from quantecon.markov import DiscreteDP
 
     from goeformal.chains import paper_chain
-    from goeformal.scheduling import SchedulingProblem, solve_mpi
+    from goeformal.scheduling import DEFAULT_GAMMA, SPARSE_DENSITY, SchedulingProblem, solve_mpi
 
     R_, B = cfg["repeats"], cfg["budget_s"]
-    beta = 1.0
+    beta, gamma = 1.0, DEFAULT_GAMMA
+    # solve_mpi's certificate on convergence: ||T V - V|| < (1 + γ) tol / 2
+    bound = (1.0 + gamma) * tol / 2.0
     cases = []
     for S in cfg["mpi_sizes"]:
         src = paper_chain(S, 32, theta_reading="inverse")
-        res, t_goe, k = best_of(lambda src=src: solve_mpi(SchedulingProblem(src, beta), tol=tol,
-                                                          m=m), R_, B)
         prob = SchedulingProblem(src, beta)
         T = prob.t_max
         N = S * T
-        case: dict[str, Any] = {
-            "n_states": S, "mdp_states": N,
-            "goeformal": {"time_s": t_goe, "runs": k, "iterations": res.iterations,
-                          "converged": res.converged},
-        }
+        case: dict[str, Any] = {"n_states": S, "mdp_states": N}
+        results = {}
+        for key, ev in GOE_MPI.items():
+            r, t, k = best_of(lambda src=src, ev=ev: solve_mpi(
+                SchedulingProblem(src, beta), tol=tol, m=m, evaluation=ev), R_, B)
+            results[key] = r
+            case[key] = {"time_s": t, "runs": k, "evaluation": ev, "iterations": r.iterations,
+                         "converged": r.converged, "bellman_residual": r.bellman_residual,
+                         "residual_ok": bool(r.bellman_residual < bound)}
+        res = results["goeformal"]
         _, goe_pull = _sigma_from_actions(res.pull, S, T)
-        for key, fn in PROPOSALS.items():
-            (Vp, pull_p, it_p, conv_p), t_p, k = best_of(
-                lambda src=src, fn=fn: fn(SchedulingProblem(src, beta), tol=tol, m=m), R_, B)
-            case[key] = {
-                "time_s": t_p, "runs": k, "iterations": it_p, "converged": conv_p,
-                "same_decisions": bool(np.array_equal(pull_p, res.pull)),
-                "same_iterations": it_p == res.iterations,
-                "bellman_residual": prob.bellman_residual(Vp),
-                "max_abs_value_diff": float(np.abs(Vp - res.values).max()),
-                "speedup_vs_solve_mpi": t_goe / t_p,
-            }
+        st = results["goeformal-step"]
+        case["goeformal-step"].update(
+            same_sigma=bool(np.array_equal(st.sigma, res.sigma)),
+            same_decisions=bool(np.array_equal(_sigma_from_actions(st.pull, S, T)[1],
+                                               goe_pull)),
+            max_abs_value_diff=float(np.abs(st.values - res.values).max()))
+        case["pull_rows"] = {"storage": "CSR" if sp.issparse(prob.pull_rows) else "dense",
+                             "shape": list(prob.pull_rows.shape),
+                             "nnz": int(prob.pull_rows.nnz if sp.issparse(prob.pull_rows)
+                                        else np.count_nonzero(prob.pull_rows))}
         for sparse in (False, True):
             P, R, r_pen = mdp_arrays(prob, sparse)
             kind = "sparse" if sparse else "dense"
@@ -662,24 +545,25 @@ def bench_mpi(cfg: dict[str, Any], tol: float, m: int) -> dict[str, Any]:
             }
         case["penalty_reward"] = r_pen
         case["powers_density"] = float(np.count_nonzero(prob.powers[1:]) / prob.powers[1:].size)
-        case["ratios"] = {p: case[p]["time_s"] / t_goe for p in PEERS_2}
-        case["fastest_peer"] = min(PEERS_2, key=lambda p: case[p]["time_s"])
-        case["ratio_vs_fastest"] = case["ratios"][case["fastest_peer"]]
-        for key in PROPOSALS:
-            case[key]["ratio_vs_fastest"] = (case[case["fastest_peer"]]["time_s"]
-                                             / case[key]["time_s"])
+        fastest = min(PEERS_2, key=lambda p: case[p]["time_s"])
+        case["fastest_peer"] = fastest
+        for key in GOE_MPI:
+            sfx = "" if key == "goeformal" else "_step"
+            t_key = case[key]["time_s"]
+            case[f"ratios{sfx}"] = {p: case[p]["time_s"] / t_key for p in PEERS_2}
+            case[f"ratio_vs_fastest{sfx}"] = case[fastest]["time_s"] / t_key
         cases.append(case)
-        print(f"  mpi |S|={S:>4}: goeformal {t_goe * 1e3:8.2f} ms, "
-              + "".join(f"{k} {case[k]['time_s'] * 1e3:8.2f} ms, " for k in PROPOSALS)
+        print(f"  mpi |S|={S:>4}: "
+              + "".join(f"{k} {case[k]['time_s'] * 1e3:8.2f} ms ({case[k]['iterations']} it), "
+                        for k in GOE_MPI)
               + ", ".join(f"{p} {case[p]['time_s'] * 1e3:9.2f} ms" for p in PEERS_2), flush=True)
     return {
-        "setup": {"beta": beta, "theta": 32, "theta_reading": "inverse", "gamma": 0.99,
-                  "tol": tol, "sweeps_m": m, "t_max": 10},
+        "setup": {"beta": beta, "theta": 32, "theta_reading": "inverse", "gamma": gamma,
+                  "tol": tol, "sweeps_m": m, "t_max": 10, "residual_bound": bound,
+                  "sparse_density": SPARSE_DENSITY, "variants": GOE_MPI},
         "cases": cases,
-        "agree": all(c[p]["same_sigma"] for c in cases for p in PEERS_2)
-        and all(c[key]["same_decisions"] and c[key]["converged"]
-                for c in cases for key in PROPOSALS)
-        and all(c["proposal-A"]["same_iterations"] for c in cases),
+        "agree": all(c[p]["same_sigma"] for c in cases for p in (*PEERS_2, "goeformal-step"))
+        and all(c[k]["converged"] and c[k]["residual_ok"] for c in cases for k in GOE_MPI),
     }
 
 
@@ -908,6 +792,11 @@ def bench_e2e(full_reproduce: bool) -> dict[str, Any]:
 # --------------------------------------------------------------------------- profiles
 
 
+#: Profile rows of ``solve_mpi`` quoted by the page even when outside the top ten.
+MPI_PROFILE_KEEP = ("(matrix_powers)", "(pull_rows)", "(_epoch_sweeps)", "(bellman)",
+                    "(q_values)", "(_matmul_dispatch)", "csr_matvec", "(_major_index_fancy)")
+
+
 def profiles(cfg: dict[str, Any], e2e: bool) -> dict[str, Any]:
     from goeformal.chains import paper_chain
     from goeformal.eavesdropping import leakage_trace, smooth
@@ -918,14 +807,16 @@ def profiles(cfg: dict[str, Any], e2e: bool) -> dict[str, Any]:
     y = _pattern(src, policy, n, 0)
     nt = cfg["smooth_sizes"][len(cfg["smooth_sizes"]) // 2]
     yt = _pattern(src, policy, nt, 0)
-    S = cfg["mpi_sizes"][-1]
-    big = paper_chain(S, 32, theta_reading="inverse")
     out = {
         f"smooth_{n}_steps": profile_top(lambda: smooth(model, y),
                                          keep=("(observe)", "(beliefs)", "(any)", "einsum")),
         f"leakage_trace_{nt}_steps": profile_top(lambda: leakage_trace(model, yt, cfg["D"])),
-        f"solve_mpi_{S}_states": profile_top(lambda: solve_mpi(SchedulingProblem(big, 1.0))),
     }
+    # solve_mpi at the largest and the smallest size (rows its paragraph on the page quotes)
+    for S in (cfg["mpi_sizes"][-1], cfg["mpi_sizes"][0]):
+        chain = paper_chain(S, 32, theta_reading="inverse")
+        out[f"solve_mpi_{S}_states"] = profile_top(
+            lambda chain=chain: solve_mpi(SchedulingProblem(chain, 1.0)), keep=MPI_PROFILE_KEEP)
     if e2e:
         from goeformal.cli import main as cli_main
 
@@ -943,6 +834,12 @@ def profiles(cfg: dict[str, Any], e2e: bool) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- targets
+
+
+def _fastest_per_library(case: dict[str, Any]) -> list[str]:
+    """The fastest of the dense / sparse runs of each MDP peer library in an item-2 case."""
+    return [min((p for p in PEERS_2 if p.startswith(lib)), key=lambda p: case[p]["time_s"])
+            for lib in ("mdptoolbox", "quantecon")]
 
 
 def targets(rep: dict[str, Any]) -> list[dict[str, Any]]:
@@ -969,12 +866,12 @@ def targets(rep: dict[str, Any]) -> list[dict[str, Any]]:
     mp = rep.get("mpi")
     if mp:
         out.append({
-            "item": "2", "target": "solve_mpi faster than mdptoolbox and quantecon",
-            "measured": ", ".join(f"|S|={c['n_states']}: {c['ratio_vs_fastest']:.2f}x vs "
-                                  f"{c['fastest_peer']}" for c in mp["cases"])
-            + ("" if "proposal-B" not in mp["cases"][0] else
-               " (proposal B, not in goeformal: " + ", ".join(
-                   f"{c['proposal-B']['ratio_vs_fastest']:.1f}x" for c in mp["cases"]) + ")"),
+            "item": "2", "target": "solve_mpi faster than mdptoolbox and quantecon (the "
+                                  "fastest variant of each)",
+            "measured": ", ".join(
+                f"|S|={c['n_states']}: " + ", ".join(
+                    f"{c['ratios'][p]:.2f}x vs {p}" for p in _fastest_per_library(c))
+                for c in mp["cases"]),
             "met": all(c["ratio_vs_fastest"] > 1.0 for c in mp["cases"])})
     return out
 
@@ -995,8 +892,7 @@ def plot_all(rep: dict[str, Any], img: Path) -> list[str]:
               "mdptoolbox-dense": ("C0", "s-"), "mdptoolbox-sparse": ("C0", "s--"),
               "quantecon-dense": ("C1", "^-"), "quantecon-sparse": ("C1", "^--"),
               "compact": ("k", "o-"), "explicit": ("C3", "D-"), "nashpy": ("C4", "s-"),
-              "pygambit": ("C5", "^-"), "proposal-A": ("0.5", "o--"),
-              "proposal-B": ("0.5", "o:")}
+              "pygambit": ("C5", "^-"), "goeformal-step": ("0.45", "o:")}
     sm = rep.get("smoothing")
     if sm:
         fig = Figure(figsize=(11, 4.2), layout="constrained")
@@ -1032,16 +928,17 @@ def plot_all(rep: dict[str, Any], img: Path) -> list[str]:
         fig = Figure(figsize=(6.5, 4.2), layout="constrained")
         ax = fig.subplots()
         xs = [c["n_states"] for c in mp["cases"]]
-        props = [k for k in PROPOSALS if k in mp["cases"][0]]
-        for name in ("goeformal", *PEERS_2, *props):
+        for name in (*GOE_MPI, *PEERS_2):
             col, st = styles[name]
-            label = f"{name} (not in goeformal)" if name in PROPOSALS else name
-            ax.plot(xs, [c[name]["time_s"] for c in mp["cases"]], st, color=col, label=label)
+            ax.plot(xs, [c[name]["time_s"] for c in mp["cases"]], st, color=col,
+                    label=GOE_MPI_LABELS.get(name, name))
         ax.set_xscale("log")
         ax.set_xticks(xs, [str(x) for x in xs])
         ax.minorticks_off()
         ax.set(yscale="log", xlabel="|S| (MDP has 10 |S| states)",
-               ylabel="best wall time [s]", title="Modified policy iteration, γ = 0.99, m = 20")
+               ylabel="best wall time [s]",
+               title=f"Modified policy iteration, γ = {mp['setup']['gamma']}, "
+                     f"m = {mp['setup']['sweeps_m']}")
         ax.legend(fontsize=8)
         fig.savefig(img / "perf_mpi.png", dpi=120)
         files.append("perf_mpi.png")
@@ -1102,6 +999,101 @@ def _cell(r: dict[str, Any], ratio: float | None = None) -> str:
 def _top_share(rows: list[dict[str, Any]], needle: str, key: str = "share") -> float:
     """Largest ``key`` share among the profile rows whose label contains ``needle``."""
     return max((r.get(key, 0.0) for r in rows if needle in r["function"]), default=0.0)
+
+
+def _prof_row(rows: list[dict[str, Any]], needle: str) -> dict[str, Any] | None:
+    """The profile row with the largest own time whose label contains ``needle``."""
+    hits = [r for r in rows if needle in r["function"]]
+    return max(hits, key=lambda r: r["tottime_s"]) if hits else None
+
+
+def _us(t: float) -> str:
+    return f"{t * 1e6:.0f} µs" if t < 1e-3 else _ms(t)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.0f} %"
+
+
+def _mpi_profile_paragraphs(mp: dict[str, Any], pr: dict[str, Any]) -> list[str]:
+    """What limits ``solve_mpi``, from the profiles at the largest and smallest |S|."""
+    s = mp["setup"]
+    big, small = mp["cases"][-1], mp["cases"][0]
+    kb, ks = (f"solve_mpi_{c['n_states']}_states" for c in (big, small))
+    out: list[str] = []
+    if kb not in pr:
+        return out
+    cs = "cum_share"
+    rows = pr[kb]
+    g, st = big["goeformal"], big["goeformal-step"]
+    powers = _top_share(rows, "(matrix_powers)", cs)
+    build = _top_share(rows, "(pull_rows)", cs)
+    bell = _prof_row(rows, "(bellman)")
+    sweeps = _prof_row(rows, "(_epoch_sweeps)")
+    text = (f"What limits `solve_mpi` (profiles of `{kb}`"
+            + (f" and `{ks}`" if ks in pr and ks != kb else "")
+            + " below; shares of the profiled time, cumulative unless marked own): at "
+            f"|S| = {big['n_states']}, building the problem is {_pct(powers + build)} "
+            f"(`chains.matrix_powers`, the dense powers P^1..P^{s['t_max']}, {_pct(powers)}; "
+            "`pull_rows`, stacking them"
+            + (" and converting to CSR" if big["pull_rows"]["storage"] == "CSR" else "")
+            + f", {_pct(build)})")
+    if sweeps is not None:
+        text += (f", the epoch evaluation `_epoch_sweeps` ({sweeps['ncalls']} calls, one per "
+                 f"iteration but the last) {_pct(sweeps['cum_share'])} "
+                 f"({_pct(sweeps['share'])} own: the "
+                 "loop over ages that finds each state's next pull and discount, the m sweeps' "
+                 "vector arithmetic, the closed-form V(s, Δ))")
+    if bell is not None:
+        text += (f" and the {bell['ncalls']} Bellman applications (`bellman`, one product "
+                 f"with `pull_rows` each) {_pct(max(bell['cum_share'] - build, 0.0))}, not "
+                 "counting the `pull_rows` build that the first one triggers")
+    text += "."
+    spmv = _prof_row(rows, "csr_matvec")
+    if spmv is not None:
+        disp = _top_share(rows, "(_matmul_dispatch)", cs)
+        text += (f" Each iteration makes m = {s['sweeps_m']} products with the "
+                 "|S|×|S| matrix P^σ (rows of `pull_rows` picked by σ) and one with "
+                 "`pull_rows` to rebuild V(s, Δ) from W, plus the Bellman step's: "
+                 f"{spmv['ncalls']} sparse matrix-vector products in all, whose C kernel "
+                 f"`csr_matvec` is only {_pct(spmv['share'])} of the time, while scipy.sparse's "
+                 f"Python dispatch around it (`_matmul_dispatch`, {_pct(disp)} with the "
+                 f"kernel) adds {_pct(max(disp - spmv['share'], 0.0))}.")
+        pick = _prof_row(rows, "(_major_index_fancy)")
+        if pick is not None:
+            text += (" Picking P^σ's rows out of the CSR `pull_rows`, once per iteration "
+                     f"(scipy's `_major_index_fancy`), takes {_pct(pick['cum_share'])}.")
+    top = next((r for r in rows if not r.get("extra")), None)
+    if top is not None:
+        text += (f" The largest own time is `{top['function']}`'s, {_pct(top['share'])} of "
+                 "the total.")
+    text += (f" Against the textbook variant: {g['iterations']} iterations instead of "
+             f"{st['iterations']}, {_us(g['time_s'] / g['iterations'])} per iteration "
+             "(benchmark time / iterations) instead "
+             f"of {_us(st['time_s'] / st['iterations'])} (each textbook sweep is a product "
+             "with the whole (|S|·T_max)-row `pull_rows`, each epoch sweep one with the "
+             f"|S|-row P^σ), {st['time_s'] / g['time_s']:.1f}× faster overall.")
+    out += [text, ""]
+    if ks in pr and ks != kb:
+        rows = pr[ks]
+        sw = _prof_row(rows, "(_epoch_sweeps)")
+        gs = small["goeformal"]
+        dense = small["pull_rows"]["storage"] == "dense"
+        text = (f"At |S| = {small['n_states']} the powers are "
+                f"{_pct(small['powers_density'])} non-zero, "
+                + (f"above the {_pct(s['sparse_density'])} threshold, so `pull_rows` stays a "
+                   "dense array and its products are numpy `@`, which cProfile counts in the "
+                   "caller's own time" if dense else
+                   f"below the {_pct(s['sparse_density'])} threshold, so `pull_rows` is CSR")
+                + f"; a whole iteration takes {_us(gs['time_s'] / gs['iterations'])}")
+        if sw is not None:
+            text += (f", and `_epoch_sweeps` is {_pct(sw['share'])} of the time on its own "
+                     f"({_pct(sw['cum_share'])} cumulative)")
+        text += (": at this size the cost is the number of numpy calls per iteration on "
+                 f"small arrays (|S| = {small['n_states']} vectors, (|S|, T_max) tables), "
+                 "not arithmetic.")
+        out += [text, ""]
+    return out
 
 
 def render_markdown(rep: dict[str, Any], files: list[str]) -> str:
@@ -1255,12 +1247,25 @@ def render_markdown(rep: dict[str, Any], files: list[str]) -> str:
         L += ["## 2. Modified policy iteration on Bob's MDP", "",
               f"`paper_chain(|S|, θ={s['theta']}, theta_reading=\"{s['theta_reading']}\")`, "
               f"β = {s['beta']}, γ = {s['gamma']}, T_max = {s['t_max']}. Every solver runs "
-              f"MPI with m = {s['sweeps_m']} evaluation sweeps per iteration and stops when "
+              f"MPI with m = {s['sweeps_m']} partial-evaluation sweeps per iteration and "
+              "stops when "
               f"span(TV − V) < ε(1−γ)/γ, ε = {s['tol']:g}: goeformal "
-              f"`solve_mpi(problem, tol=ε, m={s['sweeps_m']})`; mdptoolbox "
-              f"`PolicyIterationModified(P, R, γ, epsilon=ε, max_iter={s['sweeps_m']})` "
-              "(its `max_iter` is the sweep count); quantecon `DiscreteDP(...).solve("
-              f"\"modified_policy_iteration\", epsilon=ε, k={s['sweeps_m']})`. The peers' "
+              f"`solve_mpi(problem, tol=ε, m={s['sweeps_m']})` (the default, "
+              "`evaluation=\"epoch\"`: each sweep advances the greedy policy by a whole pull "
+              "epoch, `W ← c + γ^σ P^σ W` on the |S|-vector W = V(·, 1), then V(s, Δ) for "
+              "every age in closed form from W; `proofs/mpi_epochs.md`) and, as a reference "
+              "line, `solve_mpi(..., evaluation=\"step\")`, **goeformal (textbook MPI)**, "
+              "whose sweeps apply the (s, Δ) policy operator one step, as the peers' do; "
+              f"mdptoolbox `PolicyIterationModified(P, R, γ, epsilon=ε, max_iter="
+              f"{s['sweeps_m']})` (its `max_iter` is the sweep count); quantecon "
+              "`DiscreteDP(...).solve(\"modified_policy_iteration\", epsilon=ε, "
+              f"k={s['sweeps_m']})`. The epoch sweeps follow different iterates from the "
+              "textbook ones, so the iteration counts differ (table); the stopping rule and "
+              "its ε-optimality certificate are the same. Both goeformal variants build "
+              "Q_pull from "
+              "`SchedulingProblem.pull_rows`, the powers P^1..P^T_max stacked as a "
+              f"(|S|·T_max, |S|) matrix, CSR when under {100 * s['sparse_density']:.0f} % "
+              "non-zero (the `pull_rows` column). The peers' "
               "MDP has 10·|S| states (s, Δ) and actions wait (0) / pull (1): wait goes to "
               "(s, Δ+1) with reward `map_reward[s, Δ-1]`; pull has reward 1 − β and goes to "
               "(s', 1) with probability (P^Δ)[s, s']. Wait is forbidden at Δ = T_max: there "
@@ -1269,71 +1274,41 @@ def render_markdown(rep: dict[str, Any], files: list[str]) -> str:
               "value is ≥ r_min/(1−γ). Dense: numpy arrays (quantecon: R of shape (N, 2), "
               "Q of shape (N, 2, N)); sparse: CSR without stored zeros (mdptoolbox: one "
               "matrix per action; quantecon: the state-action-pair form). Building the "
-              "arrays is outside the timings; goeformal's time includes building its "
-              "`SchedulingProblem` (the matrix powers), the peers' their constructors "
-              "(mdptoolbox validates P and R there). Policies are compared as σ (first Δ "
-              "with a pull) and as the whole (s, Δ) decision table.", "",
-              "| \\|S\\| | MDP states | P^1..P^10 density | goeformal | "
-              + " | ".join(PEERS_2) + " | fastest peer / goeformal | same σ | iterations |",
-              "| ---: | ---: | ---: | ---: | " + " | ".join("---:" for _ in PEERS_2)
-              + " | ---: | --- | --- |"]
+              "arrays is outside the timings; goeformal's times include building its "
+              "`SchedulingProblem` (the matrix powers and `pull_rows`), the peers' their "
+              "constructors (mdptoolbox validates P and R there). Checks: the textbook "
+              "variant and every peer give goeformal's σ (first Δ with a pull); both "
+              "goeformal variants converge with Bellman residual ‖TV − V‖ below the "
+              f"certificate's bound (1+γ)ε/2 = {s['residual_bound']:.2g}.", "",
+              "| \\|S\\| | MDP states | P^1..P^10 density | `pull_rows` | goeformal | "
+              "goeformal (textbook MPI) | " + " | ".join(PEERS_2)
+              + " | iterations: goeformal / textbook / peers | same σ | Bellman residual: "
+              "goeformal / textbook |",
+              "| ---: | ---: | ---: | --- | ---: | ---: | "
+              + " | ".join("---:" for _ in PEERS_2) + " | --- | --- | --- |"]
         for c in mp["cases"]:
-            iters = sorted({c[p]["iterations"] for p in ("goeformal", *PEERS_2)})
-            same = all(c[p]["same_sigma"] for p in PEERS_2)
+            g, st = c["goeformal"], c["goeformal-step"]
+            peer_it = sorted({c[p]["iterations"] for p in PEERS_2})
+            same = all(c[p]["same_sigma"] for p in (*PEERS_2, "goeformal-step"))
             L.append(f"| {c['n_states']} | {c['mdp_states']} | "
-                     f"{100 * c.get('powers_density', float('nan')):.0f} % | "
-                     f"{_ms(c['goeformal']['time_s'])} | "
-                     + " | ".join(f"{_ms(c[p]['time_s'])} ({c['ratios'][p]:.1f}×)"
-                                  for p in PEERS_2)
-                     + f" | **{c['ratio_vs_fastest']:.2f}×** ({c['fastest_peer']}) | "
-                     f"{'yes' if same else 'NO'} | {'/'.join(map(str, iters))} |")
-        L += ["", "Ratios in brackets: peer time / goeformal time (> 1: goeformal faster).", ""]
-        if "proposal-A" in mp["cases"][0]:
-            L += ["### Proposed changes to `solve_mpi` (measured here, not in goeformal)", "",
-                  "Both are benchmark-local functions of `benchmarks/run.py` "
-                  "(`mpi_proposal_sparse`, `mpi_proposal_epochs`), run on the same problems "
-                  "in the same run:", "",
-                  "- **A** (same iterates): the powers stacked once as a (|S|·T, |S|) matrix "
-                  "in (s, Δ) row order, CSR when under 30 % dense, so Q_pull is one "
-                  "matrix-vector product instead of a dense `einsum`; the m sweeps with the "
-                  "greedy policy's own CSR transition matrix, picked by row selection from a "
-                  "stacked (wait; pull) CSR matrix built once.",
-                  "- **B** (pull-epoch evaluation): the same greedy step, stopping rule and "
-                  "MacQueen shift, but each of the m sweeps evaluates the greedy policy on "
-                  "the pull epochs, `W <- c + γ^σ P^σ W` on the |S|-vector W = V(·, 1), then "
-                  "V(s, Δ) for every age in closed form from W. A sweep advances a whole "
-                  "epoch instead of one step, so fewer iterations are needed; the iterates "
-                  "differ from standard MPI (the ε-optimality certificate does not).", "",
-                  "| \\|S\\| | goeformal `solve_mpi` | A | B | fastest peer | A: same decisions "
-                  "/ iterations | B: same decisions / iterations / Bellman residual |",
-                  "| ---: | ---: | ---: | ---: | ---: | --- | --- |"]
-            for c in mp["cases"]:
-                a, b = c["proposal-A"], c["proposal-B"]
-                fp = c["fastest_peer"]
-                L.append(
-                    f"| {c['n_states']} | {_ms(c['goeformal']['time_s'])} | "
-                    f"{_ms(a['time_s'])} ({a['speedup_vs_solve_mpi']:.1f}× faster; "
-                    f"{a['ratio_vs_fastest']:.2f}× vs peer) | "
-                    f"{_ms(b['time_s'])} ({b['speedup_vs_solve_mpi']:.1f}× faster; "
-                    f"{b['ratio_vs_fastest']:.2f}× vs peer) | {_ms(c[fp]['time_s'])} ({fp}) | "
-                    f"{'yes' if a['same_decisions'] else 'NO'} / {a['iterations']} | "
-                    f"{'yes' if b['same_decisions'] else 'NO'} / {b['iterations']} / "
-                    f"{b['bellman_residual']:.1e} |")
-            L += ["", "(`× vs peer`: fastest peer's time / the proposal's time.)", ""]
-        key = next((k for k in pr if k.startswith("solve_mpi_")), None)
-        if key:
-            rows = pr[key]
-            big = mp["cases"][-1]
-            L += [f"What limits `solve_mpi` (profile of `{key}` below): the dense `einsum` "
-                  f"of `SchedulingProblem.q_values` takes {100 * _top_share(rows, 'einsum'):.0f}"
-                  " % of own time. It computes Q_pull for all T_max·|S| (s, Δ) pairs "
-                  "from the dense powers, T_max·|S|² multiply-adds per Bellman application "
-                  f"and {big['goeformal']['iterations']}·({s['sweeps_m']}+1) applications; at "
-                  f"|S| = {big['n_states']} the powers P^1..P^10 of the paper chain are only "
-                  f"{100 * big['powers_density']:.0f} % non-zero, which the sparse peers "
-                  "exploit. At small |S| the cost is numpy call overhead (about ten calls per "
-                  "sweep: `full_like`, two slices, `where`, the `np.array` copy of the "
-                  "decision table in `apply_policy`).", ""]
+                     f"{100 * c['powers_density']:.0f} % | {c['pull_rows']['storage']} | "
+                     f"{_ms(g['time_s'])} | {_ms(st['time_s'])} | "
+                     + " | ".join(_ms(c[p]["time_s"]) for p in PEERS_2)
+                     + f" | {g['iterations']} / {st['iterations']} / "
+                     f"{'/'.join(map(str, peer_it))} | {'yes' if same else 'NO'} | "
+                     f"{g['bellman_residual']:.1e} / {st['bellman_residual']:.1e} |")
+        L += ["", "Peer time / goeformal time (> 1: goeformal faster), for each goeformal "
+              "variant:", "",
+              "| \\|S\\| | variant | " + " | ".join(PEERS_2) + " | fastest peer |",
+              "| ---: | --- | " + " | ".join("---:" for _ in PEERS_2) + " | --- |"]
+        for c in mp["cases"]:
+            for key, sfx in (("goeformal", ""), ("goeformal-step", "_step")):
+                rat = c[f"ratios{sfx}"]
+                L.append(f"| {c['n_states']} | {GOE_MPI_LABELS[key]} | "
+                         + " | ".join(f"{rat[p]:.2f}×" for p in PEERS_2)
+                         + f" | **{c[f'ratio_vs_fastest{sfx}']:.2f}×** ({c['fastest_peer']}) |")
+        L += [""]
+        L += _mpi_profile_paragraphs(mp, pr)
         if "perf_mpi.png" in files:
             L += ["![MPI time against |S|](img/perf_mpi.png)", ""]
     gm = rep.get("game")
