@@ -40,7 +40,13 @@ from goeformal.game.lp import (
     _make_certificate,
     _solve,
 )
-from goeformal.game.model import GameTables, TimingGame, _as_mixture, game_tables, policy_label
+from goeformal.game.model import (
+    GameTables,
+    TimingGame,
+    _as_mixture,
+    game_tables,
+    mixture_support,
+)
 
 __all__ = [
     "EntropyEquilibrium",
@@ -145,11 +151,7 @@ class EntropyEquilibrium:
     method: str = "entropy"
 
     def bob_support(self, atol: float = ENTROPY_SUPPORT_ATOL) -> dict[str, float]:
-        return {
-            policy_label(s): float(p)
-            for s, p in zip(self.tables.policies, self.bob_strategy, strict=True)
-            if p > atol
-        }
+        return mixture_support(self.tables, self.bob_strategy, atol)
 
 
 def solve_entropy_game(

@@ -39,8 +39,8 @@ from goeformal.game.model import (
     TimingGame,
     game_tables,
     guaranteed_payoff,
+    mixture_support,
     payoff_against,
-    policy_label,
 )
 
 __all__ = [
@@ -223,11 +223,7 @@ class Equilibrium:
 
     def bob_support(self, atol: float = SUPPORT_ATOL) -> dict[str, float]:
         """``{"1,2,1": probability}`` over the policies played with probability ``> atol``."""
-        return {
-            policy_label(s): float(p)
-            for s, p in zip(self.tables.policies, self.bob_strategy, strict=True)
-            if p > atol
-        }
+        return mixture_support(self.tables, self.bob_strategy, atol)
 
 
 @dataclass(frozen=True, eq=False)

@@ -47,6 +47,7 @@ __all__ = [
     "game_tables",
     "guaranteed_payoff",
     "mixture_joint",
+    "mixture_support",
     "payoff",
     "payoff_against",
     "policy_guarantee",
@@ -86,6 +87,16 @@ def policy_label(sigma: ArrayLike | TimingPolicy) -> str:
     if isinstance(sigma, TimingPolicy):
         sigma = sigma.sigma
     return ",".join(str(int(v)) for v in np.asarray(sigma).ravel())
+
+
+def mixture_support(tables: GameTables, x: ArrayLike, atol: float) -> dict[str, float]:
+    """``{"1,2,1": probability}`` over the policies of ``tables`` played with probability
+    ``> atol`` under Bob's mixture ``x``."""
+    return {
+        policy_label(s): float(p)
+        for s, p in zip(tables.policies, np.asarray(x), strict=True)
+        if p > atol
+    }
 
 
 @dataclass(frozen=True, eq=False)
