@@ -421,8 +421,51 @@ def figure(
 # --------------------------------------------------------------------------- entry point
 
 
+class _Interrupt:
+    """SIGINT handler for one CLI call (installed by :func:`main`, restored after it).
+
+    The first SIGINT raises ``KeyboardInterrupt`` as Python's default handler does; later ones
+    are counted but ignored, so the clean-up that the first one started (temporary files
+    removed, worker pool shut down) cannot itself be cut short. The flag also lets
+    :func:`main` report an interruption that a library turned into another exception on its
+    way up: matplotlib's C++ transforms, for one, re-raise a ``KeyboardInterrupt`` that lands
+    inside them as ``ValueError: Invalid affine transformation matrix``.
+    """
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.count += 1
+        if self.count == 1:
+            raise KeyboardInterrupt
+
+
+def _interrupted() -> int:
+    print("error: interrupted", file=sys.stderr)
+    return 130
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point; returns the exit status."""
+    """Console entry point; returns the exit status (130 after Ctrl-C)."""
+    import signal
+    import threading
+
+    handler = _Interrupt()
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGINT, handler)
+    try:
+        return _main(argv, handler)
+    except KeyboardInterrupt:
+        # A SIGINT that arrived after the command's own handling had finished.
+        return _interrupted()
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _main(argv: list[str] | None, handler: _Interrupt) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args
     if debug:
@@ -431,25 +474,16 @@ def main(argv: list[str] | None = None) -> int:
         args = ["--help"]
     try:
         rv = app(args=args, prog_name="goeformal", standalone_mode=False)
-        # typer >= 0.2x turns a KeyboardInterrupt inside a command into Exit(130) and, with
-        # standalone_mode=False, *returns* that code instead of raising: without this check
-        # Ctrl-C would exit 0 with no message.
-        if isinstance(rv, int) and not isinstance(rv, bool) and rv != 0:
-            if rv == 130:
-                print("error: interrupted", file=sys.stderr)
-            return rv
     except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
+        return _interrupted()
     except Exception as exc:
         # typer >= 0.20 vendors click (typer._click), so its exceptions are matched by
         # class name rather than by importing a private module.
         kinds = {c.__name__ for c in type(exc).__mro__}
+        if "Abort" in kinds or (handler.count and not debug):
+            return _interrupted()
         if "Exit" in kinds:
             return int(getattr(exc, "exit_code", 0) or 0)
-        if "Abort" in kinds:
-            print("error: interrupted", file=sys.stderr)
-            return 130
         if debug:
             raise
         if "ClickException" in kinds:
@@ -460,6 +494,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {msg}", file=sys.stderr)
             return 1
         raise
+    if handler.count:
+        return _interrupted()
+    # typer >= 0.2x turns a KeyboardInterrupt inside a command into Exit(130) and, with
+    # standalone_mode=False, *returns* that code instead of raising: without this check
+    # Ctrl-C would exit 0 with no message.
+    if isinstance(rv, int) and not isinstance(rv, bool) and rv != 0:
+        return _interrupted() if rv == 130 else rv
     return 0
 
 

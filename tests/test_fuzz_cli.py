@@ -270,6 +270,47 @@ def test_game_json_subprocess_has_no_solver_banner(chains):
 
 # --------------------------------------------------------------------------- Ctrl-C
 
+def _interrupt_self() -> None:
+    """Deliver a real SIGINT to this process and give its handler the chance to run."""
+    os.kill(os.getpid(), signal.SIGINT)
+    for _ in range(100):
+        time.sleep(0.01)
+
+
+def test_interrupt_disguised_by_a_library_is_still_reported(capsys, monkeypatch):
+    # matplotlib's C++ transforms turn a KeyboardInterrupt that lands inside them into
+    # ValueError("Invalid affine transformation matrix"); the CLI must still say
+    # "interrupted" and exit 130, not report the library's message with status 1.
+    def disguised(*args, **kwargs):
+        try:
+            _interrupt_self()
+        except KeyboardInterrupt:
+            raise ValueError("Invalid affine transformation matrix") from None
+        pytest.fail("the SIGINT never raised KeyboardInterrupt")
+
+    monkeypatch.setattr("goeformal.cli._source", disguised)
+    before = signal.getsignal(signal.SIGINT)
+    rc, out, err = run(capsys, "chain", "--states", "4")
+    assert (rc, out, err) == (130, "", "error: interrupted\n")
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_second_ctrl_c_does_not_cut_the_clean_up_short(capsys, monkeypatch):
+    cleaned = []
+
+    def slow_clean_up(*args, **kwargs):
+        try:
+            _interrupt_self()
+        finally:
+            _interrupt_self()  # a second Ctrl-C while cleaning up: ignored, not raised
+            cleaned.append(True)
+
+    monkeypatch.setattr("goeformal.cli._source", slow_clean_up)
+    rc, out, err = run(capsys, "chain", "--states", "4")
+    assert (rc, out, err) == (130, "", "error: interrupted\n")
+    assert cleaned == [True]
+
+
 EXPECTED_ROWS = {
     "fig2_schedule.csv": 80,
     "fig3_leakage_episode.csv": 600,
