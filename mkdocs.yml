@@ -48,6 +48,7 @@ nav:
       - Check a theorem: tutorials/check_theorem.md
   - Model and conventions: model.md
   - Errata: errata.md
+  - Errors and refused input: errors.md
   - Reproduction: reproduction.md
   - The timing game: game.md
   - Performance: performance.md

@@ -244,8 +244,24 @@ def game(
 # --------------------------------------------------------------------------- reproduce
 
 
+def _checkpoint() -> None:
+    """Raise ``KeyboardInterrupt`` if a Ctrl-C has arrived during this CLI call.
+
+    Python can swallow the ``KeyboardInterrupt`` that a SIGINT raises: one landing in an
+    at-fork callback while the worker pool starts is printed as "Exception ignored in
+    <function _releaseLock>" and the run goes on. :class:`_Interrupt` counts every SIGINT,
+    so polling it at the safe points (each finished episode, each stage, before a result
+    file is committed) stops the run even then."""
+    import signal
+
+    handler = signal.getsignal(signal.SIGINT)
+    if isinstance(handler, _Interrupt) and handler.count:
+        raise KeyboardInterrupt
+
+
 def _write_csv(rows: list[dict], path: Path) -> None:
     """Write atomically (temporary name, then rename): no half-written file on Ctrl-C."""
+    _checkpoint()
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     try:
@@ -253,6 +269,7 @@ def _write_csv(rows: list[dict], path: Path) -> None:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
+        _checkpoint()
         os.replace(tmp, path)
     except BaseException:  # Ctrl-C included: leave no half-written .tmp behind
         tmp.unlink(missing_ok=True)
@@ -314,18 +331,26 @@ def _make_figures(
                                "setting": ex.setting_dict(base), "figures": []}
     figs: list[Path] = summary["figures"]
     if "2" in which:
+        _checkpoint()
         fig2 = ex.figure2_table(base=base)
         _write_csv(fig2, out / "fig2_schedule.csv")
         figs.append(plots.plot_figure2(fig2, out))
     if "3" in which:
+        _checkpoint()
         fig3 = ex.figure3_table(base, n_steps=200, seed=seed)
         _write_csv(fig3, out / "fig3_leakage_episode.csv")
         figs.append(plots.plot_figure3(fig3, out, base.l_min, base.l_max))
     total = n_ep * ((3 * len(ex.THETAS) * len(ex.BETAS) if "4-6" in which else 0)
                     + (12 if "7" in which else 0))
     opts = {"jobs": jobs, "backend": backend, "scheduler": scheduler}
-    with _progress(total, show_progress and total > 0) as adv:
+    with _progress(total, show_progress and total > 0) as bar:
+
+        def adv(k: int) -> None:
+            _checkpoint()
+            bar(k)
+
         if "4-6" in which:
+            _checkpoint()
             grid = ex.grid_table(n_ep, n_steps, seed, base=base, progress=adv, **opts)
             _write_csv(grid, out / "fig4-6_grid.csv")
             figs += [plots.plot_grid(grid, out, pol, k)
@@ -336,6 +361,7 @@ def _make_figures(
                 for p in ("pp", "mpi", "ade")
             }
         if "7" in which:
+            _checkpoint()
             fig7 = ex.fig7_table(n_ep, n_steps, seed, base=base, progress=adv, **opts)
             _write_csv(fig7, out / "fig7_delay.csv")
             figs.append(plots.plot_delay(fig7, out))
@@ -351,7 +377,9 @@ def _make_figures(
 def _finish(summary: dict[str, Any], out: Path, name: str, json_out: bool) -> None:
     tmp = out / f"{name}.json.tmp"
     try:
+        _checkpoint()
         tmp.write_text(json.dumps(summary, indent=2))
+        _checkpoint()
         os.replace(tmp, out / f"{name}.json")
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -441,6 +469,23 @@ class _Interrupt:
             raise KeyboardInterrupt
 
 
+# The library's errors name its own arguments; where a CLI option sets that argument under
+# another name, the one-line message says which option to change.
+_OPTION_OF = {
+    "n_states": "--states",
+    "t_max": "--tmax",
+    "n_steps": "--steps",
+    "l_min": "--l-min",
+    "l_max": "--l-max",
+}
+
+
+def _error_line(exc: Exception) -> str:
+    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    option = _OPTION_OF.get(msg.split(" ", 1)[0])
+    return f"error: {option}: {msg}" if option else f"error: {msg}"
+
+
 def _interrupted() -> int:
     print("error: interrupted", file=sys.stderr)
     return 130
@@ -490,8 +535,7 @@ def _main(argv: list[str] | None, handler: _Interrupt) -> int:
             print(f"error: {exc.format_message().splitlines()[0]}", file=sys.stderr)  # type: ignore[attr-defined]
             return 2
         if isinstance(exc, ValueError | OSError):
-            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            print(f"error: {msg}", file=sys.stderr)
+            print(_error_line(exc), file=sys.stderr)
             return 1
         raise
     if handler.count:

@@ -744,8 +744,9 @@ def _enumerate_paths(model: EveModel, n: int) -> tuple[NDArray[np.int8], NDArray
     count = S ** (n + 1)
     if count > BRUTE_FORCE_LIMIT:
         raise ValueError(
-            f"brute force would enumerate |S|^(n+1) = {S}^{n + 1} = {count} paths "
-            f"> BRUTE_FORCE_LIMIT={BRUTE_FORCE_LIMIT}; lower n or the number of states"
+            f"pulls has n+1 = {n + 1} steps: brute force would enumerate |S|^(n+1) = "
+            f"{S}^{n + 1} = {count} paths > BRUTE_FORCE_LIMIT={BRUTE_FORCE_LIMIT}; shorten "
+            "pulls or use fewer states"
         )
     paths = np.array(list(itertools.product(range(S), repeat=n + 1)), dtype=np.int8)
     paths = paths.reshape(count, n + 1)

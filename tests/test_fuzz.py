@@ -632,7 +632,7 @@ def test_leakage_from_beliefs_edge_cases():
 def test_brute_force_and_distribution_limits():
     long = np.array([1, 0] * 20, dtype=bool)
     msg = rejects(lambda: ev.brute_force_posteriors(MODEL2, long), "BRUTE_FORCE_LIMIT")
-    assert "2^40" in msg and "lower n" in msg
+    assert "2^40" in msg and "shorten pulls" in msg
     rejects(lambda: ev.brute_force_leakage(MODEL2, long, 1), "BRUTE_FORCE_LIMIT")
     msg = rejects(lambda: ev.leakage_distribution(MODEL2, 12, 1, limit=5), "limit")
     assert "lower n" in msg

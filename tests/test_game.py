@@ -248,6 +248,29 @@ def test_history_evaluator_matches_brute_force(seed):
     assert ev.guaranteed_payoff == pytest.approx(R - g.epsilon * eve, abs=1e-12)
 
 
+def test_a_time_aware_chooser_beats_the_stationary_value():
+    # docs/game.md §3: the game value is over mixtures of stationary σ; a chooser that
+    # changes σ after the first interval saves a pull inside the finite horizon and beats it.
+    # Both numbers by hand: Eve's MAP guesses are right 0.6+0.8+0.6+0.7+0.65 = 3.35 times
+    # (the patterns never move her guess); σ=(3,3) earns R = 1.65 and the chooser
+    # R = 0.6·1.975 + 0.4·1.5375 = 1.8, so 1.65 − 0.3·3.35 = 0.645 and 1.8 − 1.005 = 0.795.
+    src = MarkovSource(np.array([[0.0, 1.0], [0.5, 0.5]]), np.array([0.6, 0.4]))
+    g = TimingGame(src, 5, 0, 1.2, 0.3, 3)
+    eq = solve_equilibrium(g)
+    assert eq.certificate.passed
+    assert eq.value == pytest.approx(0.645, abs=1e-9)
+
+    def chooser(times, states):
+        return ((2, 3) if len(times) == 1 else (3, 3))[states[-1]]
+
+    R, eve = _brute_force_history(g, chooser)
+    assert R - g.epsilon * eve == pytest.approx(0.795, abs=1e-12)
+    assert R - g.epsilon * eve > eq.value + 0.1
+    assert evaluate_history_dependent(g, chooser).guaranteed_payoff == pytest.approx(
+        R - g.epsilon * eve, abs=1e-12
+    )
+
+
 def test_chooser_output_is_validated():
     g = _game(2, 2, 3, 0, 0.5, 0.5, np.random.default_rng(1))
     with pytest.raises(ValueError, match=r"chooser must return an interval in 1\.\.t_max=2"):

@@ -276,8 +276,10 @@ def solve_matrix_game(
     if form not in ("dantzig", "paper-equality"):
         raise ValueError(f"form must be 'dantzig' or 'paper-equality', got {form!r}")
     A = np.asarray(M, dtype=float)
-    if A.ndim != 2 or A.size == 0 or not np.all(np.isfinite(A)):
-        raise ValueError(f"M must be a finite non-empty 2-D matrix, got shape {A.shape}")
+    if A.ndim != 2 or A.size == 0:
+        raise ValueError(f"M must be a non-empty 2-D matrix, got shape {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise ValueError("M must be finite (found NaN or inf)")
     c = float(A.min()) - 1.0
     Ap = A - c
     x = cp.Variable(A.shape[0], nonneg=True)

@@ -1,0 +1,237 @@
+"""The catalogue of refused inputs in docs/errors.md: one representative bad input per
+argument of every public entry point, and the error it gets.
+
+Regenerate the page with
+
+    python docs/scripts/error_catalogue.py > docs/errors.md
+
+``tests/test_error_catalogue.py`` runs every row, checks that each is refused with a
+``ValueError`` (or subclass) whose message names the argument, and that docs/errors.md is
+this script's current output, so the page cannot drift from the code. The fuzz suite
+(tests/test_fuzz.py, tests/test_fuzz_cli.py) tries many more values per argument; this is
+the readable summary of what a user will see.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable
+from contextlib import redirect_stderr, redirect_stdout
+from dataclasses import dataclass
+
+import numpy as np
+
+import goeformal.chains as ch
+import goeformal.countermeasures as cm
+import goeformal.eavesdropping as ev
+import goeformal.experiments as ex
+import goeformal.game as gm
+import goeformal.scheduling as sch
+
+NAN = float("nan")
+
+
+@dataclass(frozen=True)
+class Row:
+    entry: str  # the entry point, as a user would call it
+    argument: str  # the argument the message must name
+    bad: str  # the bad input, in words
+    call: Callable[[], object]
+
+
+def _rows() -> list[Row]:
+    P2 = np.array([[0.9, 0.1], [0.2, 0.8]])
+    src = ch.MarkovSource(P2)
+    prob = sch.SchedulingProblem(src, 1.0, 0.9, 3)
+    pol = sch.TimingPolicy([1, 3], 3)
+    model = ev.EveModel(src, pol)
+    rng = np.random.default_rng(0)
+    game = gm.TimingGame(src, horizon=3, D=1, beta=0.5, epsilon=0.5, t_max=2)
+    tables = gm.game_tables(game)
+    ade = cm.ADE(pol, 2)
+    return [
+        # chains
+        Row("MarkovSource(P)", "P", "rows summing to 1.1",
+            lambda: ch.MarkovSource(np.array([[0.6, 0.5], [0.5, 0.5]]))),
+        Row("MarkovSource(P)", "P", "a NaN entry",
+            lambda: ch.MarkovSource(np.array([[NAN, 1.0], [0.5, 0.5]]))),
+        Row("MarkovSource(P)", "P", "a negative entry",
+            lambda: ch.MarkovSource(np.array([[1.5, -0.5], [0.5, 0.5]]))),
+        Row("MarkovSource(P)", "P", "shape (2, 3)", lambda: ch.MarkovSource(np.ones((2, 3)) / 3)),
+        Row("MarkovSource(P)", "P", "empty (0, 0)", lambda: ch.MarkovSource(np.zeros((0, 0)))),
+        Row("MarkovSource(P, mu0)", "mu0", "sums to 0.5",
+            lambda: ch.MarkovSource(P2, np.array([0.25, 0.25]))),
+        Row("MarkovSource(P, mu0)", "mu0", "wrong length 3",
+            lambda: ch.MarkovSource(P2, np.ones(3) / 3)),
+        Row("paper_chain(rows='as-printed')", "P", "the paper's rows i mod 4 = 2",
+            lambda: ch.paper_chain(30, 2.0, rows="as-printed")),
+        Row("paper_chain(n_states)", "n_states", "0", lambda: ch.paper_chain(0, 2.0)),
+        Row("paper_chain(theta)", "theta", "-1", lambda: ch.paper_chain(5, -1.0)),
+        Row("paper_chain(theta_reading)", "theta_reading", "'upside-down'",
+            lambda: ch.paper_chain(5, 2.0, theta_reading="upside-down")),  # type: ignore[arg-type]
+        Row("mixing_time(P, eps)", "eps", "1.5", lambda: ch.mixing_time(P2, 1.5)),
+        Row("entropy_bits(p)", "p", "[0.5, NaN]", lambda: ch.entropy_bits([0.5, NAN])),
+        Row("random_ergodic(n, seed)", "seed", "-1", lambda: ch.random_ergodic(3, -1)),
+        Row("sample_path(source, n_steps, rng)", "rng", "the integer 0 (not a Generator)",
+            lambda: ch.sample_path(src, 5, 0)),  # type: ignore[arg-type]
+        # scheduling
+        Row("SchedulingProblem(beta)", "beta", "-0.1", lambda: sch.SchedulingProblem(src, -0.1)),
+        Row("SchedulingProblem(beta)", "beta", "NaN", lambda: sch.SchedulingProblem(src, NAN)),
+        Row("SchedulingProblem(gamma)", "gamma", "1.0 (must be < 1)",
+            lambda: sch.SchedulingProblem(src, 1.0, 1.0)),
+        Row("SchedulingProblem(t_max)", "t_max", "0",
+            lambda: sch.SchedulingProblem(src, 1.0, 0.9, 0)),
+        Row("TimingPolicy(sigma, t_max)", "sigma", "[0, 2] (σ starts at 1)",
+            lambda: sch.TimingPolicy([0, 2], 3)),
+        Row("TimingPolicy(sigma, t_max)", "sigma", "[1, 4] with t_max = 3",
+            lambda: sch.TimingPolicy([1, 4], 3)),
+        Row("TimingPolicy(sigma, t_max)", "sigma", "[1.5, 2]",
+            lambda: sch.TimingPolicy([1.5, 2], 3)),
+        Row("solve_mpi(tol)", "tol", "0", lambda: sch.solve_mpi(prob, tol=0.0)),
+        Row("solve_mpi(evaluation)", "evaluation", "'fast'",
+            lambda: sch.solve_mpi(prob, evaluation="fast")),
+        Row("policy_metrics(problem, policy)", "policy", "σ for 3 states on a 2-state chain",
+            lambda: sch.policy_metrics(prob, sch.TimingPolicy([1, 2, 3], 3))),
+        # eavesdropping
+        Row("EveModel(source, policy)", "policy", "σ for 3 states on a 2-state chain",
+            lambda: ev.EveModel(src, sch.TimingPolicy([1, 2, 3], 3))),
+        Row("smooth(model, pulls)", "pulls", "[1, 2, 0] (not 0/1)",
+            lambda: ev.smooth(model, [1, 2, 0])),
+        Row("smooth(model, pulls)", "pulls", "a 2-d array", lambda: ev.smooth(model, [[1, 0]])),
+        Row("smooth(model, pulls)", "pulls", "[0, 1] (no pull at step 0)",
+            lambda: ev.smooth(model, [0, 1])),
+        Row("smooth(model, pulls)", "pulls", "[1, 0, 0, 0] (σ ≤ 3 forces a pull by step 3)",
+            lambda: ev.smooth(model, [1, 0, 0, 0])),
+        Row("smooth(method)", "method", "'viterbi'",
+            lambda: ev.smooth(model, [1, 0], method="viterbi")),  # type: ignore[arg-type]
+        Row("leakage_trace(model, pulls, D)", "D", "-1",
+            lambda: ev.leakage_trace(model, [1, 0, 1], -1)),
+        Row("brute_force_posteriors(model, pulls)", "pulls", "40 steps (2^40 paths)",
+            lambda: ev.brute_force_posteriors(model, [1] * 40)),
+        Row("leakage_distribution(model, n, D)", "n", "-1",
+            lambda: ev.leakage_distribution(model, -1, 1)),
+        # countermeasures
+        Row("ADE(l_min, l_max)", "l_min", "0.7 > l_max = 0.6", lambda: cm.ADE(pol, 2, 0.7, 0.6)),
+        Row("ADE(period)", "period", "4 > t_max = 3", lambda: cm.ADE(pol, 4)),
+        Row("ADE(eve)", "eve", "'omniscient'",
+            lambda: cm.ADE(pol, 2, eve="omniscient")),  # type: ignore[arg-type]
+        Row("ade_rule(xi, ...)", "xi", "2 (a mode is 0 or 1)",
+            lambda: cm.ade_rule(2, 0.5, 0.1, 0.4, 0.6)),
+        Row("make_eve_tracker(source, bob, D)", "D", "-2",
+            lambda: cm.make_eve_tracker(src, ade, -2)),
+        # experiments
+        Row("simulate(rng)", "rng", "the integer 0 (not a Generator)",
+            lambda: ex.simulate(src, pol, 10, 0, beta=1.0, D=2)),  # type: ignore[arg-type]
+        Row("simulate(n_steps)", "n_steps", "0",
+            lambda: ex.simulate(src, pol, 0, rng, beta=1.0, D=2)),
+        Row("Setting(l_min, l_max)", "l_min", "0.9 > l_max = 0.6",
+            lambda: ex.Setting(l_min=0.9)),
+        Row("run_episodes(jobs)", "jobs", "0",
+            lambda: ex.run_episodes([ex.Config(ex.Setting(), "pp", 10)], 1, 0, jobs=0)),
+        Row("run_episodes(backend)", "backend", "'spark'",
+            lambda: ex.run_episodes([ex.Config(ex.Setting(), "pp", 10)], 1, 0,
+                                    backend="spark")),  # type: ignore[arg-type]
+        # game
+        Row("TimingGame(epsilon)", "epsilon", "-1",
+            lambda: gm.TimingGame(src, horizon=3, D=1, beta=0.5, epsilon=-1.0, t_max=2)),
+        Row("TimingGame(horizon)", "horizon", "0",
+            lambda: gm.TimingGame(src, horizon=0, D=1, beta=0.5, epsilon=0.5, t_max=2)),
+        Row("game_tables(max_policies)", "max_policies", "2 (the game has 4 policies)",
+            lambda: gm.game_tables(game, max_policies=2)),
+        Row("payoff_matrix(max_entries)", "max_entries", "10 (the matrix has more)",
+            lambda: gm.payoff_matrix(tables, max_entries=10)),
+        Row("guaranteed_payoff(tables, x)", "x", "a mixture with a NaN",
+            lambda: gm.guaranteed_payoff(tables, [NAN, 0.5, 0.25, 0.25])),
+        Row("guaranteed_payoff(tables, x)", "x", "a mixture summing to 2",
+            lambda: gm.guaranteed_payoff(tables, [1.0, 1.0, 0.0, 0.0])),
+        Row("solve_equilibrium(solver)", "solver", "'GUROBI'",
+            lambda: gm.solve_equilibrium(game, solver="GUROBI")),  # type: ignore[arg-type]
+        Row("solve_matrix_game(M)", "M", "a matrix with an inf",
+            lambda: gm.solve_matrix_game(np.array([[1.0, np.inf], [0.0, 1.0]]))),
+    ]
+
+
+CLI_CASES: tuple[tuple[str, ...], ...] = (
+    ("schedule", "--states", "4", "--beta", "-1"),
+    ("schedule", "--states", "4", "--gamma", "1"),
+    ("schedule", "--states", "0"),
+    ("chain", "--states", "4", "--theta", "nan"),
+    ("leakage", "--states", "4", "--steps", "0"),
+    ("leakage", "--states", "4", "--D", "-1"),
+    ("game", "--states", "9", "--tmax", "6"),
+    ("game", "--states", "2", "--epsilon", "-1"),
+    ("figure", "8"),
+    ("reproduce", "--jobs", "0"),
+    ("chain", "--chain", "no/such/file.npy"),
+    ("schedule", "--bogus"),
+)
+
+
+def cli_outcome(args: tuple[str, ...]) -> tuple[int, str, str]:
+    """Exit status, stdout and stderr of ``goeformal ARGS`` run in this process."""
+    from goeformal.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        rc = main(list(args))
+    return rc, out.getvalue(), err.getvalue()
+
+
+def outcome(row: Row) -> BaseException | None:
+    """The exception ``row.call`` raises (``None`` if it returns); solver output muted."""
+    with redirect_stdout(io.StringIO()), redirect_stderr(io.StringIO()):
+        try:
+            row.call()
+        except Exception as exc:  # the catalogue records whatever is raised
+            return exc
+    return None
+
+
+def catalogue() -> list[tuple[Row, BaseException | None]]:
+    return [(row, outcome(row)) for row in _rows()]
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def render() -> str:
+    lines = [
+        "# Errors: what the API refuses",
+        "",
+        "<!-- Generated by docs/scripts/error_catalogue.py; tests/test_error_catalogue.py "
+        "fails when it is stale. -->",
+        "",
+        "Every public entry point checks its input and raises `ValueError` (or a subclass) "
+        "whose message names the argument and the condition it breaks; nothing returns NaN "
+        "or a silently clipped result. `ImpossibleObservationError` (a `ValueError`) marks a "
+        "pull pattern the model cannot produce; pass `on_impossible=\"blind\"` to the "
+        "smoothers to fall back to the blind forecast instead. Below is one representative "
+        "bad input per argument and the first line of the message a user sees; the fuzz "
+        "suite (tests/test_fuzz.py) tries many more per argument. The command line turns "
+        "each of these into a one-line `error: ...` on stderr with exit status 1 (2 for a "
+        "malformed option), and 130 after Ctrl-C.",
+        "",
+        "| entry point | argument | bad input | error |",
+        "|---|---|---|---|",
+    ]
+    for row, exc in catalogue():
+        msg = "returned without an error" if exc is None else (
+            f"`{type(exc).__name__}`: {str(exc).splitlines()[0] if str(exc) else ''}")
+        lines.append(f"| `{_cell(row.entry)}` | `{row.argument}` | {_cell(row.bad)} | "
+                     f"{_cell(msg)} |")
+    lines += [
+        "",
+        "## On the command line",
+        "",
+        "| command | exit status | stderr |",
+        "|---|---|---|",
+    ]
+    for args in CLI_CASES:
+        rc, _out, err = cli_outcome(args)
+        lines.append(f"| `goeformal {_cell(' '.join(args))}` | {rc} | `{_cell(err.strip())}` |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    print(render(), end="")
