@@ -25,6 +25,7 @@ from goeformal.scheduling import (
     DEFAULT_GAMMA,
     SchedulingProblem,
     best_periodic,
+    optimal_timing,
     policy_metrics,
     solve_mpi,
 )
@@ -113,6 +114,8 @@ def chain(
 def _schedule_summary(src: MarkovSource, beta: float, gamma: float, tmax: int) -> dict[str, Any]:
     prob = SchedulingProblem(src, beta, gamma, tmax)
     res = solve_mpi(prob)
+    if not res.converged:
+        raise RuntimeError(f"solve_mpi did not converge: {res.message}")
     m = policy_metrics(prob, res.policy)
     pp, pm = best_periodic(prob)
     return {
@@ -124,6 +127,9 @@ def _schedule_summary(src: MarkovSource, beta: float, gamma: float, tmax: int) -
         "discounted_value": {"mpi": m.discounted_value, "pp": pm.discounted_value},
         "bob_accuracy": {"mpi": m.bob_accuracy, "pp": pm.bob_accuracy},
         "mpi_iterations": res.iterations,
+        "mpi_converged": res.converged,
+        "mpi_tolerance": res.tolerance,
+        "mpi_message": res.message,
         "bellman_residual": res.bellman_residual,
         "gamma": gamma,
         "beta": beta,
@@ -170,7 +176,7 @@ def leakage(
 
     src = _source(states, theta, theta_reading, chain)
     prob = SchedulingProblem(src, beta, gamma, tmax)
-    pol = solve_mpi(prob).policy if policy is PolicyOpt.mpi else best_periodic(prob)[0]
+    pol = optimal_timing(prob) if policy is PolicyOpt.mpi else best_periodic(prob)[0]
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
     res = simulate(src, pol, steps, np.random.default_rng(seed), beta=beta, D=D,
@@ -234,7 +240,7 @@ def game(
     src = _source(states, theta, theta_reading, chain)
     g = TimingGame(src, horizon, D, beta, epsilon, tmax)
     prob = SchedulingProblem(src, beta, gamma, tmax)
-    ade = ADE(solve_mpi(prob).policy, int(best_periodic(prob)[0].sigma[0]), l_min, l_max, D,
+    ade = ADE(optimal_timing(prob), int(best_periodic(prob)[0].sigma[0]), l_min, l_max, D,
               eve.value)
     res = benchmark(g, chooser=ade_chooser(src, ade), method=method.value, solver=solver.value,
                     gamma=gamma, payoff=payoff.value)
@@ -534,7 +540,7 @@ def _main(argv: list[str] | None, handler: _Interrupt) -> int:
         if "ClickException" in kinds:
             print(f"error: {exc.format_message().splitlines()[0]}", file=sys.stderr)  # type: ignore[attr-defined]
             return 2
-        if isinstance(exc, ValueError | OSError):
+        if isinstance(exc, ValueError | OSError | RuntimeError):
             print(_error_line(exc), file=sys.stderr)
             return 1
         raise

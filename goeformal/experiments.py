@@ -27,8 +27,8 @@ from goeformal.scheduling import (
     SchedulingProblem,
     TimingPolicy,
     best_periodic,
+    optimal_timing,
     policy_metrics,
-    solve_mpi,
 )
 
 __all__ = [
@@ -271,7 +271,7 @@ def _build(setting: Setting) -> tuple[MarkovSource, TimingPolicy, TimingPolicy]:
     else:
         src = paper_chain(setting.n_states, setting.theta, theta_reading=setting.theta_reading)
     prob = SchedulingProblem(src, setting.beta, setting.gamma, setting.t_max)
-    mpi = solve_mpi(prob).policy
+    mpi = optimal_timing(prob)
     pp, _ = best_periodic(prob)
     return src, mpi, pp
 

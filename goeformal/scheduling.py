@@ -17,6 +17,7 @@ the lowest state index.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -44,6 +45,7 @@ __all__ = [
     "best_periodic",
     "brute_force_timing",
     "evaluate_timing",
+    "optimal_timing",
     "policy_iteration",
     "policy_metrics",
     "solve_mpi",
@@ -70,6 +72,13 @@ VALUE_ATOL = 1e-9
 #: Headroom factor on the value scale ``(1 + β) / (1 - γ)``: the Bellman updates add and
 #: subtract a few such values, so the scale must stay this far below the float64 maximum.
 VALUE_SCALE_MARGIN = 1e3
+
+#: Floor of MPI's span threshold, in float64 ulps of ``max |V|``. Below a few dozen ulps the
+#: span of ``T V - V`` is rounding noise of the Bellman update (sums of ~T_max terms of
+#: size ~1/(1-γ)), so ``tol (1-γ)/γ`` can never be met once it drops under it (γ ≳ 0.999 at
+#: the default tol); :func:`solve_mpi` then stops at the floor and reports the tolerance it
+#: did certify.
+SPAN_FLOOR_ULPS = 64.0
 _FLOAT_MAX = float(np.finfo(np.float64).max)
 
 
@@ -277,7 +286,14 @@ def _sigma_from_pull(pull: NDArray[np.bool_], t_max: int) -> TimingPolicy:
 
 @dataclass(frozen=True)
 class ScheduleResult:
-    """Result of :func:`solve_mpi` / :func:`policy_iteration`, with its certificate."""
+    """Result of :func:`solve_mpi` / :func:`policy_iteration`, with its certificate.
+
+    ``tolerance`` is the ``eps`` for which the returned policy is certified ``eps``-optimal:
+    ``0`` for converged policy iteration, the requested ``tol`` for MPI (or more, when the
+    requested one is below float64 resolution; ``message`` then says so), ``inf`` when the
+    method did not converge. Check ``converged`` (or use :func:`optimal_timing`) before
+    using ``policy``.
+    """
 
     values: NDArray[np.float64]
     pull: NDArray[np.bool_]
@@ -287,6 +303,7 @@ class ScheduleResult:
     converged: bool
     method: str
     message: str = field(default="")
+    tolerance: float = field(default=math.inf)
 
     @property
     def sigma(self) -> NDArray[np.int64]:
@@ -347,14 +364,18 @@ def solve_mpi(
     r_min = min(1.0 - problem.beta, float(problem.map_reward.min()))
     V = np.full((n, T), r_min / (1.0 - g) if g < 1 else r_min)
     threshold = tol * (1.0 - g) / g if g > 0 else tol
+    ulp = float(np.finfo(np.float64).eps)
     converged = False
+    certified = math.inf
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - `it` is reported after the loop
         U, pull = problem.bellman(V)
         diff = U - V
         span = float(diff.max() - diff.min())
         V = U
-        if span < threshold:
+        bound = max(threshold, SPAN_FLOOR_ULPS * ulp * float(np.abs(U).max()))
+        if span < bound:
+            certified = tol if bound == threshold else bound * g / (1.0 - g)
             # The span rule certifies the greedy policy but leaves V off V* by a near
             # constant; shift to the midpoint of the MacQueen bounds
             # V* in [U + g/(1-g) min(diff), U + g/(1-g) max(diff)] (Puterman Thm 6.6.3), so
@@ -380,7 +401,15 @@ def solve_mpi(
         bellman_residual=res,
         converged=converged,
         method="mpi",
-        message="span stopping rule met" if converged else "max_iter reached",
+        message=(
+            f"max_iter={max_iter} reached"
+            if not converged
+            else "span stopping rule met"
+            if certified <= tol
+            else f"span stopping rule met at the float64 floor: tolerance {certified:.1e} "
+            f"certified instead of tol={tol:g}"
+        ),
+        tolerance=certified,
     )
 
 
@@ -415,6 +444,18 @@ def _epoch_sweeps(
     return C + disc * (rp + g * X[rows[:, None], nxt])
 
 
+def optimal_timing(problem: SchedulingProblem, **mpi_options: object) -> TimingPolicy:
+    """Bob's optimal timing policy ``σ`` from :func:`solve_mpi`, refusing a result whose
+    stopping rule was not met (raises ``RuntimeError`` naming ``max_iter``)."""
+    res = solve_mpi(problem, **mpi_options)  # type: ignore[arg-type]
+    if not res.converged:
+        raise RuntimeError(
+            f"solve_mpi did not converge: {res.message} (span rule unmet, Bellman residual "
+            f"{res.bellman_residual:.1e}); raise max_iter or tol"
+        )
+    return res.policy
+
+
 def policy_iteration(problem: SchedulingProblem, *, max_iter: int = 1000) -> ScheduleResult:
     """Howard's policy iteration with exact (linear-solve) evaluation: the reference
     against which :func:`solve_mpi` is tested. Ties keep the current action."""
@@ -430,7 +471,8 @@ def policy_iteration(problem: SchedulingProblem, *, max_iter: int = 1000) -> Sch
         new[:, -1] = True
         if np.array_equal(new, pull):
             return ScheduleResult(
-                V, pull, _sigma_from_pull(pull, T), it, problem.bellman_residual(V), True, "pi"
+                V, pull, _sigma_from_pull(pull, T), it, problem.bellman_residual(V), True, "pi",
+                "policy stable", 0.0,
             )
         pull = new
     return ScheduleResult(

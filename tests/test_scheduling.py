@@ -17,11 +17,13 @@ import pytest
 
 from goeformal.chains import MarkovSource, paper_chain, random_ergodic
 from goeformal.scheduling import (
+    DEFAULT_TOL,
     SchedulingProblem,
     TimingPolicy,
     best_periodic,
     brute_force_timing,
     evaluate_timing,
+    optimal_timing,
     policy_iteration,
     policy_metrics,
     solve_mpi,
@@ -631,3 +633,31 @@ def test_solve_mpi_rejects_unknown_evaluation():
     prob = SchedulingProblem(MarkovSource([[0.5, 0.5], [0.5, 0.5]]), 0.5, 0.9, 2)
     with pytest.raises(ValueError, match="evaluation"):
         solve_mpi(prob, evaluation="sideways")
+
+
+@pytest.mark.parametrize("gamma", [0.999, 0.9999])
+@pytest.mark.parametrize("beta", [0.2, 1.0, 2.0])
+def test_mpi_converges_when_tol_is_below_float_resolution(gamma, beta):
+    # tol (1-γ)/γ = 1e-13 and 1e-14 lie below the rounding noise of V ~ 1/(1-γ): the span
+    # rule alone never fires there. MPI must stop at the float64 floor, say so, and still
+    # return the exact policy-iteration optimum.
+    from goeformal.scheduling import SPAN_FLOOR_ULPS
+
+    prob = SchedulingProblem(paper_chain(30, 32, theta_reading="inverse"), beta, gamma)
+    res = solve_mpi(prob)
+    assert res.converged, res.message
+    assert res.tolerance > DEFAULT_TOL and "float64 floor" in res.message
+    scale = float(np.abs(res.values).max())
+    floor = SPAN_FLOOR_ULPS * np.finfo(float).eps * scale * 1.5 * gamma / (1 - gamma)
+    assert res.tolerance <= floor
+    assert np.array_equal(res.sigma, policy_iteration(prob).sigma)
+    assert res.bellman_residual < res.tolerance
+
+
+def test_optimal_timing_refuses_an_unconverged_mpi():
+    prob = SchedulingProblem(paper_chain(30, 32, theta_reading="inverse"), 1.0, 0.99)
+    assert not solve_mpi(prob, max_iter=2).converged
+    with pytest.raises(RuntimeError, match=r"did not converge: max_iter=2 reached"):
+        optimal_timing(prob, max_iter=2)
+    assert np.array_equal(optimal_timing(prob).sigma, policy_iteration(prob).sigma)
+    assert solve_mpi(prob).tolerance == DEFAULT_TOL

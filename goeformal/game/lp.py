@@ -7,7 +7,7 @@ Two exact LPs, one value:
   rules), shift it positive, ``M' = M - min M + 1``, and solve
   ``min 1'x  s.t.  M'^T x >= 1, x >= 0``; ``value = 1 / 1'x + (min M - 1)``, Bob's
   strategy ``x / 1'x``, Eve's the normalised dual. The paper prints ``M x = 1``
-  (erratum 5, ``docs/errata_parts/05-theorem1-lp.md``): ``form="paper-equality"``
+  (``docs/errata.md``, item 5): ``form="paper-equality"``
   solves that variant for comparison.
 * **compact** (``proofs/compact_lp.md``): Eve's best response to a Bob mixture ``x`` is
   her MAP guess per observation, so the value is

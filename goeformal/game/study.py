@@ -29,7 +29,7 @@ from goeformal.scheduling import (
     SchedulingProblem,
     TimingPolicy,
     best_periodic,
-    solve_mpi,
+    optimal_timing,
 )
 
 __all__ = ["SCALING_FIELDS", "benchmark", "policy_index", "pure_guarantees", "scaling_study"]
@@ -111,7 +111,7 @@ def benchmark(
         B = len(tab.policies)
         pure = np.array([entropy_guarantee(tab, np.eye(B)[i]) for i in range(B)])
     problem = SchedulingProblem(game.source, game.beta, gamma=gamma, t_max=game.t_max)
-    mpi = solve_mpi(problem).policy
+    mpi = optimal_timing(problem)
     pp = best_periodic(problem)[0]
     best = int(np.argmax(pure))
     guaranteed: dict[str, float | None] = {
