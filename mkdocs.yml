@@ -22,10 +22,9 @@ theme:
         icon: material/weather-sunny
         name: Light mode
 
-# Source material that is not a page of the site: the errata fragments the lead assembles
-# into errata.md, the scripts and data behind reproduction.md, the system figure's script.
+# Source material that is not a page of the site: the scripts and data behind the numbers
+# of reproduction.md, errata.md and errors.md, the system figure's script.
 exclude_docs: |
-  errata_parts/
   scripts/
   data/
   img/*.py

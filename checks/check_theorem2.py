@@ -1,5 +1,5 @@
 """Theorem 2 (periodic polling leaks nothing asymptotically), with the hypotheses it
-needs: ``proofs/theorem2_periodic_polling.md``. Erratum 6: ``docs/errata_parts/06-theorem2.md``.
+needs: ``proofs/theorem2_periodic_polling.md``. Erratum 6: ``docs/errata.md``, item 6.
 
 Each check is ``@given(STRATEGY) def test_x(args): x(args)``; ``x`` forwards keyword
 arguments to the property so that ``checks/test_mutants.py`` can run the same check on

@@ -1,7 +1,8 @@
 """Print the minimal example hypothesis finds for each existence claim of
-:data:`checks.search.SEARCHES`, with the numbers quoted in ``docs/errata_parts/06-*.md``.
+:data:`checks.search.SEARCHES`, with the numbers quoted in ``docs/errata.md``
+(items 6, 8, 10 and the appendix).
 
-    /work/venv/bin/python -m checks.minimal_examples [name ...]
+    .venv/bin/python -m checks.minimal_examples [name ...]
 
 Runs under the ``ci`` profile (derandomized), so the output is the same on every run:
 the searches of ``checks/check_*.py`` stop at the first example, this script lets

@@ -4,9 +4,9 @@ Each ``SEARCHES`` entry is ``(strategy, condition)``: the errata claim that some
 satisfies ``condition``. The ``check_*exists`` checks assert that the search finds one
 (``find`` raises ``NoSuchExample`` otherwise, so the check fails);
 ``python -m checks.minimal_examples`` prints the shrunk, minimal example of each, as
-quoted in ``docs/errata_parts/06-*.md``; ``checks/test_mutants.py`` shows that a search
-comes back empty where the claim is false (e.g. the Theorem 2 counterexample on ergodic
-chains).
+quoted in ``docs/errata.md`` (items 6, 8, 10 and the appendix);
+``checks/test_mutants.py`` shows that a search comes back empty where the claim is false
+(e.g. the Theorem 2 counterexample on ergodic chains).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@
 3. Sufficient conditions for coincidence: both epoch states known; an i.i.d. source.
 4. goeformal's smooth(method="exact") and method="paper" reproduce 1 and 2.
 
-    /work/venv/bin/python proofs/cert_bridge.py
+    .venv/bin/python proofs/cert_bridge.py
 """
 
 from __future__ import annotations

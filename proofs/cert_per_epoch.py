@@ -11,7 +11,7 @@ probability on steps 0..6:
    indicator is not constant on the support of f_K (counted and shown);
 4. goeformal's smoother (method="exact") equals the enumeration.
 
-    /work/venv/bin/python proofs/cert_per_epoch.py
+    .venv/bin/python proofs/cert_per_epoch.py
 """
 
 from __future__ import annotations

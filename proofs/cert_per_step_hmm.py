@@ -5,7 +5,7 @@ z = (s, c) built from the definition reproduces the joint law of (states, pulls)
 state path of length up to 6, exactly; goeformal's per_step_hmm is that HMM, and its
 forward–backward posteriors equal the exact enumeration.
 
-    /work/venv/bin/python proofs/cert_per_step_hmm.py
+    .venv/bin/python proofs/cert_per_step_hmm.py
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ arithmetic): Theorem 2 as printed ("recurrent chain") is false, and μ0 != μ is
    exactly, so L_E(n; D) = 0 for every n >= D + 1: the leakage vanishes.
 goeformal's leakage_trace agrees with each to 1e-12.
 
-    /work/venv/bin/python proofs/cert_periodic_counterexample.py
+    .venv/bin/python proofs/cert_periodic_counterexample.py
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ Certified: every discount-optimal policy (so MPI's, which is checked to be one o
 beats every periodic policy on the discounted value from μ0, and has a strictly smaller
 long-run average reward than the best periodic policy.
 
-    /work/venv/bin/python proofs/cert_talli_average.py
+    .venv/bin/python proofs/cert_talli_average.py
 """
 
 from __future__ import annotations

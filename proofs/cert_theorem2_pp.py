@@ -7,7 +7,7 @@ y(0..n) (enumeration of all 3^(n+1) paths) equals μ0 P^m, for every m <= n <= 7
 μ0 = μ (the exact rational stationary law) every posterior equals μ exactly, so
 L_E(n; D) = 0 exactly. goeformal's leakage_trace agrees to 1e-12.
 
-    /work/venv/bin/python proofs/cert_theorem2_pp.py
+    .venv/bin/python proofs/cert_theorem2_pp.py
 """
 
 from __future__ import annotations

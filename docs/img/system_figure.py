@@ -1,6 +1,6 @@
 """Draw docs/img/system.png, the system of the paper in one figure.
 
-    /work/venv/bin/python docs/img/system_figure.py
+    .venv/bin/python docs/img/system_figure.py
 
 Alice watches a Markov source; Bob pulls its state on a goal-oriented schedule
 (``σ(s)`` steps after receiving ``s``); Eve sees only *when* the pulls happen.

@@ -1,9 +1,10 @@
 """How far is the paper's smoother (method="paper") from the exact one?
 
-Regenerates the numbers of docs/errata_parts/03-paper-smoother.md:
+Regenerates the numbers of docs/errata.md, subsection "How far apart the paper and exact
+smoothers are (measured)" (the paper smoother of items 3 and 4; it follows item 4):
 
-    /work/venv/bin/python docs/scripts/paper_vs_exact.py            # defaults below
-    /work/venv/bin/python docs/scripts/paper_vs_exact.py --cases 500 --seed 2025
+    .venv/bin/python docs/scripts/paper_vs_exact.py            # defaults below
+    .venv/bin/python docs/scripts/paper_vs_exact.py --cases 500 --seed 2025
 
 Part A (tiny random cases, reference = brute-force enumeration of all state paths):
 case i uses numpy.random.default_rng([seed, i]); |S| uniform in 2..5, t_max uniform in
