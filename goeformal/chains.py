@@ -344,17 +344,31 @@ class MarkovSource:
         """Load a chain from JSON (``{"P": [[...]], "mu0": [...]}`` or a bare list of rows)
         or from a ``.npy`` matrix."""
         path = Path(path)
+        if path.is_dir():
+            raise ValueError(f"chain file {str(path)!r} must be a file, got a directory")
         if not path.is_file():
             raise ValueError(f"chain file {str(path)!r} does not exist")
         if path.suffix == ".npy":
-            return cls(np.load(path, allow_pickle=False))
+            try:
+                P = np.load(path, allow_pickle=False)
+            except (ValueError, OSError) as exc:
+                raise ValueError(
+                    f"chain file {str(path)!r} must be a numeric .npy array; numpy says: {exc}"
+                ) from None
+            return cls(P)
         try:
             data = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ValueError(f"chain file {str(path)!r} is not valid JSON: {exc}") from None
         if isinstance(data, dict):
             if "P" not in data:
                 raise ValueError(f"chain file {str(path)!r} must have a key 'P'")
+            extra = sorted(set(data) - {"P", "mu0"})
+            if extra:  # a typo such as "mu_0" would otherwise fall back to μ silently
+                raise ValueError(
+                    f"chain file {str(path)!r} must have only the keys 'P' and 'mu0', "
+                    f"got also {extra}"
+                )
             return cls(data["P"], data.get("mu0"))
         return cls(data)
 

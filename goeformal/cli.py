@@ -242,8 +242,13 @@ def game(
     prob = SchedulingProblem(src, beta, gamma, tmax)
     ade = ADE(optimal_timing(prob), int(best_periodic(prob)[0].sigma[0]), l_min, l_max, D,
               eve.value)
-    res = benchmark(g, chooser=ade_chooser(src, ade), method=method.value, solver=solver.value,
+    # ADE switches on the leakage 1 - H(φ)/H(μ), undefined when μ is a point mass (a one-state
+    # chain, or every state but one transient): the game is still solved, without ADE.
+    chooser = ade_chooser(src, ade) if src.stationary_entropy > 0 else None
+    res = benchmark(g, chooser=chooser, method=method.value, solver=solver.value,
                     gamma=gamma, payoff=payoff.value)
+    if chooser is None:
+        res["ade_skipped"] = "H(μ) = 0: the leakage that drives ADE is undefined"
     _emit(res, json_out)
 
 

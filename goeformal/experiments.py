@@ -99,6 +99,7 @@ class EpisodeResult:
             "periodic_fraction": float(self.mode.mean()),
         }
         if l_max is not None:
+            l_max = check_real(l_max, "l_max")
             out["above_lmax_fraction"] = float(np.mean(self.leakage > l_max + LEAKAGE_ATOL))
         return out
 
@@ -289,6 +290,10 @@ def bob_for(config: Config) -> tuple[MarkovSource, TimingPolicy | ADE]:
     raise ValueError(f"policy must be 'pp', 'mpi' or 'ade', got {config.policy!r}")
 
 
+def _episode_chunk(chunk: list[tuple[Config, int, int, int]]) -> list[dict[str, float]]:
+    return [_episode_task(t) for t in chunk]
+
+
 def _episode_task(args: tuple[Config, int, int, int]) -> dict[str, float]:
     config, seed, c, e = args
     src, bob = bob_for(config)
@@ -336,20 +341,29 @@ def run_episodes(
                 if progress:
                     progress(1)
         else:
+            size = max(1, len(tasks) // (8 * jobs))
+            chunks = [tasks[i : i + size] for i in range(0, len(tasks), size)]
             pool = ProcessPoolExecutor(max_workers=jobs)
             try:
-                for r in pool.map(_episode_task, tasks, chunksize=max(1, len(tasks) // (8 * jobs))):
-                    flat.append(r)
-                    if progress:
-                        progress(1)
+                # submit, not Executor.map: map's generator cancels the pending futures
+                # when it is closed, and on Python 3.11 the pool's manager thread may be
+                # setting a result on one of them at that moment; it then dies printing
+                # "InvalidStateError: CANCELLED" over the user's Ctrl-C.
+                futures = [pool.submit(_episode_chunk, chunk) for chunk in chunks]
+                for fut in futures:
+                    for r in fut.result():
+                        flat.append(r)
+                        if progress:
+                            progress(1)
             except BaseException:
-                # Ctrl-C (or a failed task): drop the queued chunks and stop the workers
-                # instead of finishing every chunk first, as a `with` block's
-                # shutdown(wait=True) would (minutes on a large sweep).
-                workers = list((getattr(pool, "_processes", None) or {}).values())
-                pool.shutdown(wait=False, cancel_futures=True)
-                for proc in workers:
+                # Ctrl-C (or a failed task): stop the workers instead of finishing every
+                # queued chunk first, as a `with` block's shutdown(wait=True) would (minutes
+                # on a large sweep). The manager thread then finds them dead, fails the
+                # queued futures with BrokenProcessPool (never cancelled, see above) and
+                # exits, so the join is quick.
+                for proc in list((getattr(pool, "_processes", None) or {}).values()):
                     proc.terminate()
+                pool.shutdown(wait=True)
                 raise
             pool.shutdown()
     else:

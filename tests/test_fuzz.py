@@ -319,6 +319,11 @@ def test_chain_choices_and_files(tmp_path):
     rejects(lambda: MarkovSource.from_file(tmp_path / "nop.json"), "chain file")
     (tmp_path / "c.json").write_text('{"P": [[0.5, 0.6], [0.5, 0.5]]}')
     rejects(lambda: MarkovSource.from_file(tmp_path / "c.json"), "P")
+    (tmp_path / "typo.json").write_text('{"P": [[1]], "mu_0": [1]}')  # not silently μ
+    assert "mu_0" in rejects(lambda: MarkovSource.from_file(tmp_path / "typo.json"), "chain file")
+    (tmp_path / "text.npy").write_text("not an array")
+    rejects(lambda: MarkovSource.from_file(tmp_path / "text.npy"), "chain file")
+    assert "directory" in rejects(lambda: MarkovSource.from_file(tmp_path), "chain file")
 
 
 def test_dense_size_guards():
@@ -774,6 +779,9 @@ def test_experiments_mismatches():
             exc=ImpossibleObservationError)
     one = ex.Setting(n_states=1)
     rejects(lambda: ex.grid_table(1, 10, 0, thetas=[2.0], betas=[1.0], base=one), "mu_entropy")
+    ep = ex.simulate(SRC2, POL2, 5, RNG, beta=1.0, D=1)
+    for bad in (math.nan, "0.5", math.inf):
+        rejects(lambda bad=bad: ep.summary(l_max=bad), "l_max")
 
 
 # --------------------------------------------------------------------------- game

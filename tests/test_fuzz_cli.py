@@ -191,6 +191,21 @@ def test_one_state_user_chain(capsys, chains):
     assert_one_line_error(rc, out, err, "mu_entropy")
 
 
+@pytest.mark.parametrize("P", [[[1.0]], [[0.5, 0.5], [0.0, 1.0]]], ids=["one", "transient"])
+def test_game_solves_chains_without_entropy(capsys, tmp_path, P):
+    # H(μ) = 0 leaves ADE's leakage undefined, not the game: it is solved, ADE is skipped.
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"P": P}))
+    rc, out, err = run(capsys, "game", "--chain", str(path), "--tmax", "2", "--horizon", "3",
+                       "--json")
+    assert rc == 0, err
+    d = json.loads(out)
+    assert d["certificate"]["passed"] is True
+    assert "H(μ) = 0" in d["ade_skipped"] and d["guaranteed"]["ade"] is None
+    # one reachable state: Eve is right at every step, Bob's best σ = 2 earns 1 - β + 1 + 1 - β
+    assert d["value"] == pytest.approx(1.0 - 3 * 1.0, abs=1e-9)
+
+
 def test_debug_shows_the_traceback(capsys):
     with pytest.raises(ValueError, match="beta"):
         main(["--debug", "schedule", "--states", "4", "--beta", "-1"])

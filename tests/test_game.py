@@ -380,7 +380,7 @@ def test_paper_equality_form_fails_on_a_game_instance():
     eq = solve_matrix_game(M, form="paper-equality")
     assert ok.status == "optimal"
     assert eq.status == "infeasible"
-    assert np.isnan(eq.value)
+    assert eq.value is None and eq.primal is None and eq.row_strategy is None
     for g, tab in _instances(5, seed=8, max_cols=300):
         assert np.ptp(g.source.mu0) > 1e-3
         eq = solve_matrix_game(payoff_matrix(tab).matrix, form="paper-equality")

@@ -22,7 +22,6 @@ alone (no trust in the solver): Bob's guarantee ``min_g u(x, g)``, Eve's guarant
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 from typing import Literal
@@ -230,16 +229,17 @@ class Equilibrium:
 class MatrixGameSolution:
     """Solution of a matrix game by :func:`solve_matrix_game` (row player maximises).
 
-    ``value``, strategies and ``dual`` are ``nan`` / ``None`` when the LP is not solved
-    to optimality (``status`` says why, e.g. ``"infeasible"`` for the paper's equality
-    form on a non-square game).
+    ``value``, ``primal``, ``dual`` and the strategies are ``None`` (never NaN) when the LP
+    is not solved to optimality; ``status`` says why, e.g. ``"infeasible"`` for the paper's
+    equality form on a non-square game. ``col_strategy`` is also ``None`` for the equality
+    form, whose dual is not Eve's strategy, and ``dual`` when the dual sums to ``<= 0``.
     """
 
-    value: float
+    value: float | None
     row_strategy: NDArray[np.float64] | None
     col_strategy: NDArray[np.float64] | None
-    primal: float
-    dual: float
+    primal: float | None
+    dual: float | None
     status: str
     form: str
     solver: str
@@ -286,15 +286,14 @@ def solve_matrix_game(
     cons = [Ap.T @ x >= 1] if form == "dantzig" else [Ap.T @ x == 1]
     prob = cp.Problem(cp.Minimize(cp.sum(x)), cons)
     status = _solve(prob, solver)
-    nan = math.nan
     if status != cp.OPTIMAL or x.value is None:
-        return MatrixGameSolution(nan, None, None, nan, nan, status, form, solver, c)
+        return MatrixGameSolution(None, None, None, None, None, status, form, solver, c)
     xs = np.clip(np.asarray(x.value, dtype=float), 0.0, None)
     primal = 1.0 / float(prob.value) + c
     y = np.asarray(cons[0].dual_value, dtype=float).ravel()
     if form == "dantzig":
         y = np.clip(y, 0.0, None)
-    dual = 1.0 / float(y.sum()) + c if y.sum() > 0 else nan
+    dual = 1.0 / float(y.sum()) + c if y.sum() > 0 else None
     col = y / y.sum() if form == "dantzig" and y.sum() > 0 else None
     return MatrixGameSolution(primal, xs / xs.sum(), col, primal, dual, status, form, solver, c)
 
