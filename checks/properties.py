@@ -605,15 +605,47 @@ def prop_paper_bridge_exact_iid(model, pulls, *, smoother: Callable = ev.smooth)
 
 # =========================================================================== entropy of τ
 
+#: Agreement of H(τ), the τ law and the epoch law with the reference below. Both sides
+#: solve the same small (|S| <= 5) linear systems for the stationary law of the induced
+#: chain, on chains with small-integer weights (no near-deterministic kind in
+#: check_entropy's strategy); over 3000 drawn cases they differed by at most 3e-15.
+#: Where a τ probability is ~1e-16 (round-off against an exact zero) the entropy term
+#: ``p log2 p`` moves by ~1e-14 at most, so 1e-10 keeps four orders of margin while every
+#: mutant in test_mutants.py is off by far more.
+ENTROPY_TAU_ATOL = 1e-10
+
+
+def tau_reference(P: np.ndarray, mu0: np.ndarray, sigma: np.ndarray, t_max: int):
+    """``(ν, law of τ)`` from the definitions (docs/model.md): the chain of received
+    states ``Q[s, ·] = (P^σ(s))[s, ·]`` (numpy matrix powers), its long-run law ``ν`` from
+    ``μ0`` (:func:`cesaro_law`: stationary law of each closed class, weighted by the
+    probability of absorption into it), and ``Pr(τ = k) = Σ_s ν(s) [σ(s) = k]``."""
+    P = np.asarray(P, dtype=float)
+    sigma = np.asarray(sigma)
+    Q = np.array([np.linalg.matrix_power(P, int(k))[s] for s, k in enumerate(sigma)])
+    nu = cesaro_law(Q, np.asarray(mu0, dtype=float))
+    law = np.zeros(t_max)
+    for s, k in enumerate(sigma):
+        law[int(k) - 1] += nu[s]
+    return nu, law
+
 
 def prop_entropy_tau(problem, policy, *, metrics: Callable = sch.policy_metrics) -> None:
-    """``0 <= H(τ) <= log2 #{σ values} <= log2 |S|``, ``H(τ) <= H(epoch law)`` (τ is a
-    function of the received state), ``H(τ) = 0`` for periodic polling."""
+    """``H(τ)``, the τ law and the epoch law equal the reference :func:`tau_reference`
+    (``H(τ) = -Σ_k Pr(τ=k) log2 Pr(τ=k)``); and the bounds ``0 <= H(τ) <= log2 #{σ
+    values}``, ``H(τ) <= H(epoch law)`` (τ is a function of the received state),
+    ``H(τ) = 0`` for periodic polling."""
     met = metrics(problem, policy)
     H = met.entropy_tau
+    nu, law = tau_reference(problem.source.P, problem.source.mu0, policy.sigma, problem.t_max)
+    want = entropy2(law)
+    assert abs(H - want) <= ENTROPY_TAU_ATOL, f"H(τ)={H!r} != reference {want!r}"
+    err = float(np.abs(np.asarray(met.tau_law) - law).max())
+    assert err <= ENTROPY_TAU_ATOL, f"τ law {met.tau_law} != reference {law} (off {err:.3g})"
+    err = float(np.abs(np.asarray(met.epoch_law) - nu).max())
+    assert err <= ENTROPY_TAU_ATOL, f"epoch law {met.epoch_law} != reference {nu} (off {err:.3g})"
     k = len(set(policy.sigma.tolist()))
     assert -ZERO_ATOL <= H <= math.log2(k) + ZERO_ATOL, f"H(τ)={H!r}, {k} distinct σ values"
-    assert math.log2(k) <= math.log2(problem.n_states)
     assert abs(float(np.sum(met.tau_law)) - 1.0) <= ATOL, f"τ law sums to {np.sum(met.tau_law)}"
     assert H <= entropy2(met.epoch_law) + ATOL, f"H(τ)={H!r} > H(epoch law)"
     if policy.is_periodic:

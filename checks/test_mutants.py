@@ -284,6 +284,35 @@ def test_entropy_of_the_epoch_law_is_caught():
     caught(ce.PERIODIC, ce.entropy_tau, metrics=wrong_metrics)
 
 
+def test_entropy_tau_always_zero_is_caught():
+    """``H(τ) ≡ 0`` passes every bound (``0 <= 0 <= log2 k``, ``0 <= H(ν)``, ``0`` for PP);
+    only the reference value catches it."""
+
+    def zero_entropy(problem, policy):
+        met = sch.policy_metrics(problem, policy)
+        return dataclasses.replace(met, entropy_tau=0.0)
+
+    caught(ce.POLICIES, ce.entropy_tau, metrics=zero_entropy)
+
+
+def test_entropy_tau_under_the_stationary_law_is_caught():
+    """The stationary law ``μ`` of ``P`` (the state at a uniformly random step) taken for
+    the epoch law ``ν`` (the state received at a pull), and τ's law and ``H(τ)`` computed
+    from it: every bound holds (``H(τ) <= H(μ)`` as τ is a function of the state, ``0`` for
+    PP), so only the reference catches it. (Reporting the right ``ν`` next to the μ-based
+    ``H(τ)`` is caught by ``H(τ) <= H(ν)`` too, on ~9 % of drawn cases.)"""
+
+    def under_mu(problem, policy):
+        met = sch.policy_metrics(problem, policy)
+        mu = np.asarray(problem.source.stationary)
+        law = np.bincount(policy.sigma - 1, weights=mu, minlength=problem.t_max)
+        return dataclasses.replace(
+            met, epoch_law=mu, tau_law=law, entropy_tau=float(entropy_bits(law))
+        )
+
+    caught(ce.POLICIES, ce.entropy_tau, metrics=under_mu)
+
+
 # --------------------------------------------------------------------------- MPI
 
 
