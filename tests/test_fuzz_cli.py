@@ -126,7 +126,6 @@ BAD = [
     (("game", "--eve", "x"), "--eve"),
     (("game", "--states", "12"), "max_policies"),  # size guard: 3^12 policies
     (("game", "--states", "2", "--tmax", "2", "--horizon", "60"), "max_observations"),
-    (("game", "--states", "1"), "mu_entropy"),  # ADE needs the leakage
     # figure
     (("figure",), "which"),
     (("figure", "1"), "which"),

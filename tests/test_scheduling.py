@@ -352,10 +352,12 @@ def test_bellman_residual_detects_perturbation(seed):
 def test_mpi_not_converged_flag():
     pr = SchedulingProblem(paper_chain(12, 4), beta=0.8, gamma=0.9, t_max=6)
     res = solve_mpi(pr, max_iter=1, m=0)
-    assert not res.converged and res.iterations == 1 and res.message == "max_iter reached"
+    assert not res.converged and res.iterations == 1 and res.message == "max_iter=1 reached"
+    assert res.tolerance == math.inf
     assert res.bellman_residual > 1e-3  # one value-iteration sweep is far from V*
     full = solve_mpi(pr)
     assert full.converged and full.message == "span stopping rule met"
+    assert full.tolerance == 1e-10
 
 
 @pytest.mark.parametrize("m", [0, 1, 5, 50])
