@@ -240,6 +240,38 @@ class PerStepHMM:
         """``(|Z|, |S|)`` 0/1 matrix summing hidden states into source states."""
         return np.kron(np.eye(self.n_states), np.ones((self.t_max, 1)))
 
+    def to_pomegranate(self):  # -> pomegranate.hmm.DenseHMM (optional dependency)
+        """This HMM as a ``pomegranate.hmm.DenseHMM`` (the ``hmm`` extra: torch + pomegranate).
+
+        One ``Categorical`` emission over ``y in {0, 1}`` per hidden state, dense edges
+        ``transition``, starts ``start`` and all end probabilities 1 (no end constraint), so
+        ``predict_proba`` on ``pulls[None, :, None]`` gives the posteriors over ``z`` and
+        ``log_probability`` the log-likelihood of the pulls. The tensors are float64; set
+        ``torch.set_default_dtype(torch.float64)`` as well, since pomegranate creates its
+        own work tensors in the default dtype (float32 agrees with :func:`smooth` to only
+        ~1e-7). An independent implementation for cross-checks, not for the hot path: it
+        needs ``steps x (|S| T_max)^2`` work per pass.
+        """
+        try:
+            import torch
+            from pomegranate.distributions import Categorical
+            from pomegranate.hmm import DenseHMM
+        except ImportError as exc:  # pragma: no cover - depends on the installed extras
+            raise ImportError(
+                f"to_pomegranate needs the hmm extra (pip install 'goeformal[hmm]'): {exc}"
+            ) from exc
+        f64 = torch.float64
+        dists = [
+            Categorical(torch.tensor(self.emission[z][None, :], dtype=f64))
+            for z in range(self.start.size)
+        ]
+        return DenseHMM(
+            dists,
+            edges=torch.tensor(self.transition, dtype=f64),
+            starts=torch.tensor(self.start, dtype=f64),
+            ends=torch.ones(self.start.size, dtype=f64),
+        )
+
 
 def per_step_hmm(model: EveModel) -> PerStepHMM:
     """Build the exact per-step HMM ``z(n) = (s(n), c(n))`` (module docstring)."""

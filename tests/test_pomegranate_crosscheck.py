@@ -2,7 +2,8 @@
 forward-backward implementation in torch).
 
 The per-step HMM of ``goeformal.eavesdropping.per_step_hmm`` is exported to
-``pomegranate.hmm.DenseHMM`` with one ``Categorical`` emission per hidden state; the
+``pomegranate.hmm.DenseHMM`` by ``PerStepHMM.to_pomegranate`` (one ``Categorical``
+emission per hidden state); the
 state marginals of ``predict_proba`` must equal ``smooth(...).posteriors`` at 1e-8, and
 pomegranate's log-probability (with all end probabilities 1, i.e. no end constraint)
 must equal ``smooth(...).loglik``. Patterns are sampled from the model, so they are
@@ -22,8 +23,8 @@ from goeformal.eavesdropping import EveModel, PerStepHMM, per_step_hmm, smooth
 from goeformal.scheduling import SchedulingProblem, TimingPolicy, pull_pattern, solve_mpi
 
 torch = pytest.importorskip("torch")
-hmm_mod = pytest.importorskip("pomegranate.hmm")
-dist_mod = pytest.importorskip("pomegranate.distributions")
+pytest.importorskip("pomegranate.hmm")
+pytest.importorskip("pomegranate.distributions")
 
 ATOL = 1e-8
 
@@ -38,22 +39,8 @@ def float64_torch():
         torch.set_default_dtype(old)
 
 
-def to_pomegranate(hmm: PerStepHMM):
-    f64 = torch.float64
-    dists = [
-        dist_mod.Categorical(torch.tensor(hmm.emission[z][None, :], dtype=f64))
-        for z in range(hmm.start.size)
-    ]
-    return hmm_mod.DenseHMM(
-        dists,
-        edges=torch.tensor(hmm.transition, dtype=f64),
-        starts=torch.tensor(hmm.start, dtype=f64),
-        ends=torch.ones(hmm.start.size, dtype=f64),
-    )
-
-
 def pomegranate_marginals(hmm: PerStepHMM, pulls: np.ndarray) -> tuple[np.ndarray, float]:
-    model = to_pomegranate(hmm)
+    model = hmm.to_pomegranate()
     X = torch.tensor(np.asarray(pulls, dtype=np.int64)[None, :, None])
     post = model.predict_proba(X)[0].numpy()  # (n, |S| t_max)
     logp = float(model.log_probability(X)[0])
