@@ -10,7 +10,9 @@ from __future__ import annotations
 import csv
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from contextlib import contextmanager
 from enum import StrEnum
@@ -113,9 +115,7 @@ def chain(
 
 def _schedule_summary(src: MarkovSource, beta: float, gamma: float, tmax: int) -> dict[str, Any]:
     prob = SchedulingProblem(src, beta, gamma, tmax)
-    res = solve_mpi(prob)
-    if not res.converged:
-        raise RuntimeError(f"solve_mpi did not converge: {res.message}")
+    res = solve_mpi(prob).require_converged()
     m = policy_metrics(prob, res.policy)
     pp, pm = best_periodic(prob)
     return {
@@ -263,8 +263,6 @@ def _checkpoint() -> None:
     <function _releaseLock>" and the run goes on. :class:`_Interrupt` counts every SIGINT,
     so polling it at the safe points (each finished episode, each stage, before a result
     file is committed) stops the run even then."""
-    import signal
-
     handler = signal.getsignal(signal.SIGINT)
     if isinstance(handler, _Interrupt) and handler.count:
         raise KeyboardInterrupt
@@ -504,9 +502,6 @@ def _interrupted() -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Console entry point; returns the exit status (130 after Ctrl-C)."""
-    import signal
-    import threading
-
     handler = _Interrupt()
     previous = None
     if threading.current_thread() is threading.main_thread():

@@ -291,8 +291,8 @@ class ScheduleResult:
     ``tolerance`` is the ``eps`` for which the returned policy is certified ``eps``-optimal:
     ``0`` for converged policy iteration, the requested ``tol`` for MPI (or more, when the
     requested one is below float64 resolution; ``message`` then says so), ``inf`` when the
-    method did not converge. Check ``converged`` (or use :func:`optimal_timing`) before
-    using ``policy``.
+    method did not converge. Check ``converged`` (or call :meth:`require_converged`, or use
+    :func:`optimal_timing`) before using ``policy``.
     """
 
     values: NDArray[np.float64]
@@ -308,6 +308,19 @@ class ScheduleResult:
     @property
     def sigma(self) -> NDArray[np.int64]:
         return self.policy.sigma
+
+    def require_converged(self) -> ScheduleResult:
+        """``self`` if the method converged; else ``RuntimeError`` naming ``max_iter``."""
+        if not self.converged:
+            solver, knobs = (
+                ("solve_mpi", "max_iter or tol") if self.method == "mpi"
+                else ("policy_iteration", "max_iter")
+            )
+            raise RuntimeError(
+                f"{solver} did not converge: {self.message} (Bellman residual "
+                f"{self.bellman_residual:.1e}); raise {knobs}"
+            )
+        return self
 
 
 def solve_mpi(
@@ -447,13 +460,7 @@ def _epoch_sweeps(
 def optimal_timing(problem: SchedulingProblem, **mpi_options: object) -> TimingPolicy:
     """Bob's optimal timing policy ``σ`` from :func:`solve_mpi`, refusing a result whose
     stopping rule was not met (raises ``RuntimeError`` naming ``max_iter``)."""
-    res = solve_mpi(problem, **mpi_options)  # type: ignore[arg-type]
-    if not res.converged:
-        raise RuntimeError(
-            f"solve_mpi did not converge: {res.message} (span rule unmet, Bellman residual "
-            f"{res.bellman_residual:.1e}); raise max_iter or tol"
-        )
-    return res.policy
+    return solve_mpi(problem, **mpi_options).require_converged().policy  # type: ignore[arg-type]
 
 
 def policy_iteration(problem: SchedulingProblem, *, max_iter: int = 1000) -> ScheduleResult:

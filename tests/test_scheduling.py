@@ -662,4 +662,6 @@ def test_optimal_timing_refuses_an_unconverged_mpi():
     with pytest.raises(RuntimeError, match=r"did not converge: max_iter=2 reached"):
         optimal_timing(prob, max_iter=2)
     assert np.array_equal(optimal_timing(prob).sigma, policy_iteration(prob).sigma)
+    with pytest.raises(RuntimeError, match=r"policy_iteration did not converge: max_iter reached"):
+        policy_iteration(prob, max_iter=1).require_converged()
     assert solve_mpi(prob).tolerance == DEFAULT_TOL
