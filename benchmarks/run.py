@@ -475,17 +475,17 @@ def bench_mpi(cfg: dict[str, Any], tol: float, m: int) -> dict[str, Any]:
     cases = []
     for S in cfg["mpi_sizes"]:
         src = paper_chain(S, 32, theta_reading="inverse")
-        prob = SchedulingProblem(src, beta)
+        prob = SchedulingProblem(src, beta=beta)
         T = prob.t_max
         N = S * T
         case: dict[str, Any] = {"n_states": S, "mdp_states": N}
         results = {}
         for key, ev in GOE_MPI.items():
             r, t, k = best_of(lambda src=src, ev=ev: solve_mpi(
-                SchedulingProblem(src, beta), tol=tol, m=m, evaluation=ev), R_, B)
+                SchedulingProblem(src, beta=beta), tol=tol, m=m, evaluation=ev), R_, B)
             results[key] = r
             case[key] = {"time_s": t, "runs": k, "evaluation": ev, "iterations": r.iterations,
-                         "converged": r.converged, "bellman_residual": r.bellman_residual,
+                         "converged": r.success, "bellman_residual": r.bellman_residual,
                          "residual_ok": bool(r.bellman_residual < bound)}
         res = results["goeformal"]
         _, goe_pull = _sigma_from_actions(res.pull, S, T)
@@ -584,7 +584,7 @@ def game_task(task: dict[str, Any]) -> dict[str, Any]:
 
     S, T = task["n_states"], task["t_max"]
     src = MarkovSource(random_ergodic(S, task["seed"] + S))
-    game = TimingGame(src, task["horizon"], task["D"], task["beta"], task["epsilon"], T)
+    game = TimingGame(src, horizon=task["horizon"], D=task["D"], beta=task["beta"], epsilon=task["epsilon"], t_max=T)
     out: dict[str, Any] = {}
     try:
         t0 = time.perf_counter()
@@ -816,7 +816,7 @@ def profiles(cfg: dict[str, Any], e2e: bool) -> dict[str, Any]:
     for S in (cfg["mpi_sizes"][-1], cfg["mpi_sizes"][0]):
         chain = paper_chain(S, 32, theta_reading="inverse")
         out[f"solve_mpi_{S}_states"] = profile_top(
-            lambda chain=chain: solve_mpi(SchedulingProblem(chain, 1.0)), keep=MPI_PROFILE_KEEP)
+            lambda chain=chain: solve_mpi(SchedulingProblem(chain, beta=1.0)), keep=MPI_PROFILE_KEEP)
     if e2e:
         from goeformal.cli import main as cli_main
 

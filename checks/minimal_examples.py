@@ -75,7 +75,7 @@ def report_negative(args) -> None:
 def report_paper(case) -> None:
     y = case.pulls
     exact, _ = pr.exact_posteriors(case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma), y)
-    paper = ev.smooth(case.model, y, method="paper").posteriors
+    paper = ev.smooth(case.model, y, smoother="paper").posteriors
     print("  P =", _fmt(case.chain.P).replace("\n", "\n      "))
     print("  μ0 =", _fmt(case.mu0), " σ =", case.sigma, " path =", case.path)
     print("  pulls =", y.astype(int).tolist())

@@ -562,7 +562,7 @@ def prop_mean_leakage_nonnegative_from_stationary(
 def prop_paper_exact_when_silence_uninformative(
     model, pulls, *, smoother: Callable = ev.smooth
 ) -> None:
-    """``method="paper"`` is exact at the pull epochs whenever the silence since the last
+    """``smoother="paper"`` is exact at the pull epochs whenever the silence since the last
     pull is uninformative, i.e. ``[σ(s) > n - t_K]`` is constant on the support of the
     filter at ``t_K`` (then the uniform ``b_K`` is the exact one up to a constant)."""
     P, mu0, sig = model.source.P, model.source.mu0, model.policy.sigma
@@ -574,19 +574,19 @@ def prop_paper_exact_when_silence_uninformative(
     if not (silence.all() or not silence.any()):
         return
     want, _ = exact_posteriors(P, mu0, sig, y)
-    got = np.asarray(smoother(model, y, method="paper").posteriors)
+    got = np.asarray(smoother(model, y, smoother="paper").posteriors)
     epochs = np.flatnonzero(y)
     err = float(np.abs(got[epochs] - want[epochs]).max())
     assert err <= ATOL, f"paper's epoch posteriors off by {err:.3g} with uninformative silence"
 
 
 def paper_error(model, pulls, where: str = "all") -> float:
-    """Largest deviation of ``method="paper"`` from the exact posteriors at the pull
+    """Largest deviation of ``smoother="paper"`` from the exact posteriors at the pull
     epochs (``where="epochs"``), strictly between them (``"between"``) or anywhere."""
     P, mu0, sig = model.source.P, model.source.mu0, model.policy.sigma
     y = np.asarray(pulls, dtype=bool)
     want, _ = exact_posteriors(P, mu0, sig, y)
-    got = np.asarray(ev.smooth(model, y, method="paper").posteriors)
+    got = np.asarray(ev.smooth(model, y, smoother="paper").posteriors)
     rows = {"all": np.ones(y.size, bool), "epochs": y, "between": ~y}[where]
     if where == "between":
         rows = rows & (np.arange(y.size) < np.flatnonzero(y)[-1])
@@ -598,7 +598,7 @@ def prop_paper_bridge_exact_iid(model, pulls, *, smoother: Callable = ev.smooth)
     paper's product-of-marginals bridge is exact (proofs/bridge.md, Corollary)."""
     P, mu0, sig = model.source.P, model.source.mu0, model.policy.sigma
     want, _ = exact_posteriors(P, mu0, sig, pulls)
-    got = np.asarray(smoother(model, pulls, method="paper").posteriors)
+    got = np.asarray(smoother(model, pulls, smoother="paper").posteriors)
     err = float(np.abs(got - want).max())
     assert err <= ATOL, f"paper bridge off by {err:.3g} on an i.i.d. source"
 
@@ -663,7 +663,7 @@ def mpi_tolerance_bound(problem, tol: float) -> float:
 
 def prop_mpi_bellman(problem, *, solver: Callable = sch.solve_mpi, tol: float = sch.DEFAULT_TOL):
     res = solver(problem, tol=tol)
-    assert res.converged, f"MPI did not converge: {res.message}"
+    assert res.success, f"MPI did not converge: {res.message}"
     P = problem.source.P
     r = bellman_residual(P, problem.beta, problem.gamma, problem.t_max, res.values)
     bound = mpi_tolerance_bound(problem, tol)

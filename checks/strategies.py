@@ -342,7 +342,7 @@ class SchedulingCase:
     @property
     def problem(self) -> SchedulingProblem:
         src = MarkovSource(self.chain.P, np.asarray(self.mu0))
-        return SchedulingProblem(src, self.beta, self.gamma, self.t_max)
+        return SchedulingProblem(src, beta=self.beta, gamma=self.gamma, t_max=self.t_max)
 
 
 GAMMAS = (0.0, 0.3, 0.5, 0.8, 0.9, 0.95, 0.99)

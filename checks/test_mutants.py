@@ -69,7 +69,7 @@ def test_smoother_that_ignores_the_silence_is_caught(monkeypatch):
 
 
 def test_paper_method_is_not_the_exact_smoother():
-    paper = lambda model, y: ev.smooth(model, y, method="paper")  # noqa: E731
+    paper = lambda model, y: ev.smooth(model, y, smoother="paper")  # noqa: E731
     caught(cs.CASES, cs.smoother_exact, smoother=paper)
 
 
@@ -219,7 +219,7 @@ def test_paper_method_equal_to_exact_finds_no_bridge_or_bK_counterexample(monkey
     """If the paper's equations were the exact smoother, the erratum 3 and 4 searches
     would come back empty."""
     real = ev.smooth
-    monkeypatch.setattr(ev, "smooth", lambda model, y, method="exact", **kw: real(model, y))
+    monkeypatch.setattr(ev, "smooth", lambda model, y, smoother="exact", **kw: real(model, y))
     for name in ("paper_bridge", "paper_uniform_bK"):
         strategy, condition = search.SEARCHES[name]
         with pytest.raises(NoSuchExample):
@@ -243,7 +243,7 @@ def test_exact_smoother_does_not_make_pp_leak():
     with pytest.raises(NoSuchExample):
         search.find_example(
             strategy,
-            lambda a: search.paper_pp_leaks_forever(a, method="exact"),
+            lambda a: search.paper_pp_leaks_forever(a, smoother="exact"),
             budget=100,
             shrink=False,
         )

@@ -7,17 +7,23 @@ that every error message names the argument and the violated condition.
 from __future__ import annotations
 
 import numbers
+from collections.abc import Collection
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from goeformal.errors import InvalidArgument
 
 __all__ = [
     "PROB_ATOL",
     "as_distribution",
     "as_int_array",
     "as_stochastic_matrix",
+    "check_choice",
     "check_int",
+    "check_interval",
     "check_real",
+    "check_type",
 ]
 
 #: Absolute tolerance on row sums / total mass of user-supplied probabilities.
@@ -29,16 +35,16 @@ PROB_ATOL = 1e-9
 
 def _as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
     if value is None:
-        raise ValueError(f"{name} must be an array of real numbers, got None")
+        raise InvalidArgument(name, f"{name} must be an array of real numbers, got None")
     if isinstance(value, np.ndarray | np.generic) and np.iscomplexobj(value):
         # numpy would silently drop the imaginary part (ComplexWarning)
-        raise ValueError(f"{name} must be an array of real numbers, got complex values")
+        raise InvalidArgument(name, f"{name} must be an array of real numbers, got complex values")
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an array of real numbers ({exc})") from None
+        raise InvalidArgument(name, f"{name} must be an array of real numbers ({exc})") from None
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite (found NaN or inf)")
+        raise InvalidArgument(name, f"{name} must be finite (found NaN or inf)")
     return arr
 
 
@@ -46,17 +52,18 @@ def as_stochastic_matrix(value: ArrayLike, name: str = "P") -> NDArray[np.float6
     """Return a validated, read-only copy of a row-stochastic matrix."""
     arr = _as_float_array(value, name)
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
-        raise ValueError(f"{name} must be a square 2-D matrix, got shape {arr.shape}")
+        raise InvalidArgument(name, f"{name} must be a square 2-D matrix, got shape {arr.shape}")
     if arr.shape[0] == 0:
-        raise ValueError(f"{name} must have at least one state")
+        raise InvalidArgument(name, f"{name} must have at least one state")
     if np.any(arr < 0):
         i, j = np.argwhere(arr < 0)[0]
-        raise ValueError(f"{name} must be non-negative; {name}[{i}, {j}] = {arr[i, j]}")
+        raise InvalidArgument(name, f"{name} must be non-negative; {name}[{i}, {j}] = {arr[i, j]}")
     sums = arr.sum(axis=1)
     bad = np.flatnonzero(np.abs(sums - 1.0) > PROB_ATOL)
     if bad.size:
         i = int(bad[0])
-        raise ValueError(
+        raise InvalidArgument(
+            name,
             f"{name} must be row-stochastic; row {i} sums to {float(sums[i])!r} "
             f"({bad.size} row(s) off by more than {PROB_ATOL})"
         )
@@ -69,12 +76,14 @@ def as_distribution(value: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
     """Return a validated, read-only probability vector of length ``n``."""
     arr = _as_float_array(value, name)
     if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+        raise InvalidArgument(name, f"{name} must have shape ({n},), got {arr.shape}")
     if np.any(arr < 0):
-        raise ValueError(f"{name} must be non-negative; min entry is {float(arr.min())!r}")
+        raise InvalidArgument(
+            name, f"{name} must be non-negative; min entry is {float(arr.min())!r}"
+        )
     total = arr.sum()
     if abs(total - 1.0) > PROB_ATOL:
-        raise ValueError(f"{name} must sum to 1, sums to {float(total)!r}")
+        raise InvalidArgument(name, f"{name} must sum to 1, sums to {float(total)!r}")
     arr = arr / total
     arr.setflags(write=False)
     return arr
@@ -91,28 +100,28 @@ def check_real(
 ) -> float:
     """Validate a real scalar in an interval; return it as ``float``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
+        raise InvalidArgument(name, f"{name} must be a real number, got {value!r}")
     x = float(value)
     if not np.isfinite(x):
-        raise ValueError(f"{name} must be finite, got {x!r}")
+        raise InvalidArgument(name, f"{name} must be finite, got {x!r}")
     if low is not None and (x < low or (low_open and x == low)):
         op = ">" if low_open else ">="
-        raise ValueError(f"{name} must be {op} {low}, got {x!r}")
+        raise InvalidArgument(name, f"{name} must be {op} {low}, got {x!r}")
     if high is not None and (x > high or (high_open and x == high)):
         op = "<" if high_open else "<="
-        raise ValueError(f"{name} must be {op} {high}, got {x!r}")
+        raise InvalidArgument(name, f"{name} must be {op} {high}, got {x!r}")
     return x
 
 
 def check_int(value: object, name: str, *, low: int | None = None, high: int | None = None) -> int:
     """Validate an integer scalar in ``[low, high]``; return it as ``int``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name} must be an integer, got {value!r}")
+        raise InvalidArgument(name, f"{name} must be an integer, got {value!r}")
     x = int(value)
     if low is not None and x < low:
-        raise ValueError(f"{name} must be >= {low}, got {x}")
+        raise InvalidArgument(name, f"{name} must be >= {low}, got {x}")
     if high is not None and x > high:
-        raise ValueError(f"{name} must be <= {high}, got {x}")
+        raise InvalidArgument(name, f"{name} must be <= {high}, got {x}")
     return x
 
 
@@ -130,19 +139,66 @@ def as_int_array(
     try:
         arr = np.asarray(value)
     except (TypeError, ValueError) as exc:  # ragged nested sequences
-        raise ValueError(f"{name} must be an array of integers ({exc})") from None
+        raise InvalidArgument(
+            name, f"{name} must be an array of integers ({exc})"
+        ) from None
     if arr.ndim != ndim or arr.size == 0:
-        raise ValueError(f"{name} must be a non-empty {ndim}-D array, got shape {arr.shape}")
+        raise InvalidArgument(
+            name, f"{name} must be a non-empty {ndim}-D array, got shape {arr.shape}"
+        )
     if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
-        raise ValueError(f"{name} must hold integers, got dtype {arr.dtype}")
+        raise InvalidArgument(
+            name, f"{name} must hold integers, got dtype {arr.dtype}"
+        )
     if not np.issubdtype(arr.dtype, np.integer) and not np.all(
         np.isfinite(arr) & (arr == np.round(arr))
     ):
-        raise ValueError(f"{name} must hold integers (found a non-integral or non-finite value)")
+        raise InvalidArgument(
+            name, f"{name} must hold integers (found a non-integral or non-finite value)"
+        )
     if not np.issubdtype(arr.dtype, np.integer) and np.any(np.abs(arr) >= 2.0**63):
-        raise ValueError(f"{name} values must fit in int64, found {np.abs(arr).max()!r}")
+        raise InvalidArgument(name, f"{name} values must fit in int64, found {np.abs(arr).max()!r}")
     if low is not None and arr.min() < low:
-        raise ValueError(f"{name} values must be >= {low}, found {arr.min()!r}")
+        raise InvalidArgument(name, f"{name} values must be >= {low}, found {arr.min()!r}")
     if high is not None and arr.max() > high:
-        raise ValueError(f"{name} values must be <= {high}, found {arr.max()!r}")
+        raise InvalidArgument(name, f"{name} values must be <= {high}, found {arr.max()!r}")
     return arr.astype(np.int64)
+
+
+def check_type(value: object, name: str, kind: type | tuple[type, ...]) -> None:
+    """Refuse ``value`` unless it is an instance of ``kind`` (names the expected type)."""
+    if not isinstance(value, kind):
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        expected = " or ".join(k.__name__ for k in kinds)
+        article = "an" if expected[0] in "AEIOU" else "a"
+        raise InvalidArgument(
+            name, f"{name} must be {article} {expected}, got {type(value).__name__}"
+        )
+
+
+def check_choice(value: object, name: str, allowed: Collection[str]) -> str:
+    """Refuse ``value`` unless it is one of the strings ``allowed``; return it."""
+    if not isinstance(value, str) or value not in allowed:
+        options = ", ".join(repr(a) for a in allowed)
+        raise InvalidArgument(name, f"{name} must be one of {options}, got {value!r}")
+    return value
+
+
+def check_interval(
+    low_value: object,
+    high_value: object,
+    low_name: str,
+    high_name: str,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+) -> tuple[float, float]:
+    """Validate a pair of reals ``low <= low_value <= high_value <= high`` (e.g. ADE's
+    thresholds ``l_min <= l_max``); return them as floats."""
+    lo = check_real(low_value, low_name, low=low, high=high)
+    hi = check_real(high_value, high_name, low=low, high=high)
+    if lo > hi:
+        raise InvalidArgument(
+            low_name, f"{low_name} must be <= {high_name}, got {low_name}={lo}, {high_name}={hi}"
+        )
+    return lo, hi

@@ -25,15 +25,23 @@ from goeformal._validation import (
     _as_float_array,
     as_distribution,
     as_stochastic_matrix,
+    check_choice,
     check_int,
     check_real,
+    check_type,
 )
+from goeformal.errors import InvalidArgument
 
 __all__ = [
+    "DEFAULT_THETA_READING",
+    "THETA_READINGS",
     "MarkovSource",
     "chain_graph",
+    "conditional_entropy_bits",
     "entropy_bits",
+    "entropy_rows_bits",
     "is_irreducible",
+    "long_run_decomposition",
     "mixing_time",
     "paper_chain",
     "paper_g",
@@ -54,10 +62,26 @@ _LN2 = math.log(2.0)
 MAX_DENSE_ENTRIES = 200_000_000
 
 
+def entropy_rows_bits(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``H`` in bits of each row of a validated ``(k, n)`` array of probability vectors.
+
+    The one computation of Shannon entropy in goeformal: :func:`entropy_bits`, Eve's
+    leakage and the game's conditional entropies all call it. Uses
+    :func:`scipy.special.entr`, which is exactly 0 at 0 (no NaN on point masses).
+    """
+    return entr(p).sum(axis=-1) / _LN2
+
+
+def conditional_entropy_bits(joint: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``sum_s -J[i, s] log2(J[i, s] / m_i)`` per row ``i`` of an *unnormalised* joint
+    ``J[i, s] = Pr(O = i, S = s)`` with ``m_i = sum_s J[i, s]``: the terms of
+    ``H(S | O) = sum_i m_i H(J[i] / m_i)`` (rows of mass 0 contribute 0)."""
+    m = joint.sum(axis=-1)
+    return (entr(joint).sum(axis=-1) - entr(m)) / _LN2
+
+
 def entropy_bits(p: ArrayLike, axis: int = -1) -> NDArray[np.float64] | float:
     """Shannon entropy in bits, ``H(p) = -sum p log2 p`` with ``0 log 0 = 0``.
-
-    Uses :func:`scipy.special.entr`, which is exactly 0 at 0 (no NaN on point masses).
 
     Examples
     --------
@@ -68,16 +92,18 @@ def entropy_bits(p: ArrayLike, axis: int = -1) -> NDArray[np.float64] | float:
     """
     arr = _as_float_array(p, "p")
     if arr.ndim == 0 or arr.size == 0:
-        raise ValueError(f"p must be a non-empty array of probabilities, got shape {arr.shape}")
+        raise InvalidArgument(
+            "p", f"p must be a non-empty array of probabilities, got shape {arr.shape}"
+        )
     if np.any(arr < 0):
-        raise ValueError(f"p must be non-negative; min entry is {float(arr.min())!r}")
+        raise InvalidArgument("p", f"p must be non-negative; min entry is {float(arr.min())!r}")
     sums = arr.sum(axis=axis)
     if np.any(np.abs(sums - 1.0) > PROB_ATOL):
         bad = float(np.ravel(sums)[np.argmax(np.ravel(np.abs(sums - 1.0)))])
-        raise ValueError(
-            f"p must sum to 1 along axis {axis} (within {PROB_ATOL}), a sum is {bad!r}"
+        raise InvalidArgument(
+            "p", f"p must sum to 1 along axis {axis} (within {PROB_ATOL}), a sum is {bad!r}"
         )
-    h = entr(arr).sum(axis=axis) / _LN2
+    h = entropy_rows_bits(np.moveaxis(arr, axis, -1))
     return float(h) if np.ndim(h) == 0 else h
 
 
@@ -141,6 +167,24 @@ def _stationary_on_class(P: NDArray[np.float64], cls: list[int]) -> NDArray[np.f
     return pi / pi.sum()
 
 
+def long_run_decomposition(
+    P: NDArray[np.float64], start: NDArray[np.float64]
+) -> list[tuple[float, list[int], NDArray[np.float64]]]:
+    """Where the chain ``P`` started from ``start`` ends up: ``(w_c, class_c, pi_c)`` for
+    every recurrent class reached with probability ``w_c > 0``, ``pi_c`` the stationary law
+    on it. The one absorption/renewal routine: the long-run law
+    (:func:`stationary_distribution`), the epoch law of a timing policy and the
+    renewal-reward ratios of :func:`goeformal.scheduling.policy_metrics` all use it.
+    """
+    classes = recurrent_classes(P)
+    weights = start @ _absorption_probabilities(P, classes)
+    return [
+        (float(w), cls, _stationary_on_class(P, cls))
+        for w, cls in zip(weights, classes, strict=True)
+        if w > 0
+    ]
+
+
 def stationary_distribution(
     P: ArrayLike, mu0: ArrayLike | None = None
 ) -> NDArray[np.float64]:
@@ -163,16 +207,15 @@ def stationary_distribution(
         mu[classes[0]] = _stationary_on_class(P, classes[0])
         return mu
     if mu0 is None:
-        raise ValueError(
+        raise InvalidArgument(
+            "mu0",
             f"P has {len(classes)} recurrent classes, so its stationary distribution is not "
-            "unique; pass mu0 to get the long-run law reached from mu0"
+            "unique; pass mu0 to get the long-run law reached from mu0",
         )
     mu0 = as_distribution(mu0, n, "mu0")
-    absorb = _absorption_probabilities(P, classes)  # (n, n_classes)
-    weights = mu0 @ absorb
     mu = np.zeros(n)
-    for w, cls in zip(weights, classes, strict=True):
-        mu[cls] += w * _stationary_on_class(P, cls)
+    for w, cls, pi in long_run_decomposition(P, mu0):
+        mu[cls] += w * pi
     return mu
 
 
@@ -194,8 +237,8 @@ def _absorption_probabilities(
     return A
 
 
-def mixing_time(P: ArrayLike, eps: float = 0.25, *, max_steps: int = 2**20) -> float:
-    """Total-variation mixing time ``min{t : max_x TV(P^t(x, .), mu) <= eps}``.
+def mixing_time(P: ArrayLike, threshold: float = 0.25, *, max_steps: int = 2**20) -> float:
+    """Total-variation mixing time ``min{t : max_x TV(P^t(x, .), mu) <= threshold}``.
 
     ``d(t) = max_x TV(P^t(x, .), mu)`` is non-increasing in ``t``, so the time is found
     by doubling then bisection on matrix powers. Returns ``math.inf`` when the chain
@@ -203,7 +246,7 @@ def mixing_time(P: ArrayLike, eps: float = 0.25, *, max_steps: int = 2**20) -> f
     ``max_steps`` steps.
     """
     P = as_stochastic_matrix(P, "P")
-    eps = check_real(eps, "eps", low=0.0, high=1.0, low_open=True, high_open=True)
+    eps = check_real(threshold, "threshold", low=0.0, high=1.0, low_open=True, high_open=True)
     max_steps = check_int(max_steps, "max_steps", low=1)
     if len(recurrent_classes(P)) > 1:
         return math.inf
@@ -261,6 +304,8 @@ class MarkovSource:
     P: NDArray[np.float64]
     mu0: NDArray[np.float64] = field(default=None)  # type: ignore[assignment]
 
+    _powers_cache: list = field(default_factory=list, init=False, repr=False, compare=False)
+
     def __post_init__(self) -> None:
         P = as_stochastic_matrix(self.P, "P")
         object.__setattr__(self, "P", P)
@@ -303,30 +348,51 @@ class MarkovSource:
     def recurrent_classes(self) -> list[list[int]]:
         return recurrent_classes(self.P)
 
-    def mixing_time(self, eps: float = 0.25) -> float:
-        return mixing_time(self.P, eps)
+    def mixing_time(self, threshold: float = 0.25) -> float:
+        return mixing_time(self.P, threshold)
 
     def matrix_powers(self, t_max: int) -> NDArray[np.float64]:
-        """Stack ``[P^0, P^1, ..., P^t_max]``, shape ``(t_max + 1, n, n)``."""
+        """Stack ``[P^0, P^1, ..., P^t_max]``, shape ``(t_max + 1, n, n)``, read-only.
+
+        Computed once per source: the stack is memoised and extended on demand, so Bob's
+        MDP, Eve's model, the simulator and the game share one copy of the powers.
+        """
         t_max = check_int(t_max, "t_max", low=0)
         size = (t_max + 1) * self.n_states**2
         if size > MAX_DENSE_ENTRIES:
-            raise ValueError(
+            raise InvalidArgument(
+                "t_max",
                 f"t_max={t_max} is too large: the powers P^0..P^t_max need (t_max + 1) |S|^2 = "
-                f"{size} floats > MAX_DENSE_ENTRIES={MAX_DENSE_ENTRIES}; lower t_max"
+                f"{size} floats > MAX_DENSE_ENTRIES={MAX_DENSE_ENTRIES}; lower t_max",
             )
-        out = np.empty((t_max + 1, self.n_states, self.n_states))
-        out[0] = np.eye(self.n_states)
-        for t in range(1, t_max + 1):
-            out[t] = out[t - 1] @ self.P
-        return out
+        cache = self._powers_cache
+        have = cache[0] if cache else None
+        if have is None or have.shape[0] <= t_max:
+            out = np.empty((t_max + 1, self.n_states, self.n_states))
+            start = 0 if have is None else have.shape[0]
+            if have is not None:
+                out[:start] = have
+            else:
+                out[0] = np.eye(self.n_states)
+                start = 1
+            for t in range(start, t_max + 1):
+                out[t] = out[t - 1] @ self.P
+            out.setflags(write=False)
+            cache[:] = [out]
+            have = out
+        return have[: t_max + 1]
+
+    def map_estimate(self, t_max: int) -> NDArray[np.int64]:
+        """``ŝ[s, Δ] = argmax_j (P^Δ)[s, j]`` for ``Δ = 0..t_max``: the MAP estimate of the
+        state ``Δ`` steps after receiving ``s`` (lowest index on ties)."""
+        return self.matrix_powers(t_max).argmax(axis=2).T
 
     def with_mu0(self, mu0: ArrayLike) -> MarkovSource:
         return MarkovSource(self.P, mu0)
 
-    def summary(self, eps: float = 0.25) -> dict[str, object]:
+    def summary(self, mixing_threshold: float = 0.25) -> dict[str, object]:
         """Plain-data summary used by the CLI (``goeformal chain``)."""
-        mt = self.mixing_time(eps)
+        mt = self.mixing_time(mixing_threshold)
         return {
             "n_states": self.n_states,
             "stationary": self.stationary.tolist(),
@@ -336,7 +402,7 @@ class MarkovSource:
             "aperiodic": self.aperiodic,
             "recurrent_classes": self.recurrent_classes,
             "mixing_time": None if math.isinf(mt) else int(mt),
-            "mixing_eps": eps,
+            "mixing_threshold": mixing_threshold,
         }
 
     @classmethod
@@ -345,27 +411,31 @@ class MarkovSource:
         or from a ``.npy`` matrix."""
         path = Path(path)
         if path.is_dir():
-            raise ValueError(f"chain file {str(path)!r} must be a file, got a directory")
+            raise InvalidArgument(
+                "path", f"chain file {str(path)!r} must be a file, got a directory"
+            )
         if not path.is_file():
-            raise ValueError(f"chain file {str(path)!r} does not exist")
+            raise InvalidArgument("path", f"chain file {str(path)!r} does not exist")
         if path.suffix == ".npy":
             try:
                 P = np.load(path, allow_pickle=False)
             except (ValueError, OSError) as exc:
-                raise ValueError(
+                raise InvalidArgument("path",
                     f"chain file {str(path)!r} must be a numeric .npy array; numpy says: {exc}"
                 ) from None
             return cls(P)
         try:
             data = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"chain file {str(path)!r} is not valid JSON: {exc}") from None
+            raise InvalidArgument(
+                "path", f"chain file {str(path)!r} is not valid JSON: {exc}"
+            ) from None
         if isinstance(data, dict):
             if "P" not in data:
-                raise ValueError(f"chain file {str(path)!r} must have a key 'P'")
+                raise InvalidArgument("path", f"chain file {str(path)!r} must have a key 'P'")
             extra = sorted(set(data) - {"P", "mu0"})
             if extra:  # a typo such as "mu_0" would otherwise fall back to μ silently
-                raise ValueError(
+                raise InvalidArgument("path",
                     f"chain file {str(path)!r} must have only the keys 'P' and 'mu0', "
                     f"got also {extra}"
                 )
@@ -376,20 +446,27 @@ class MarkovSource:
 # --------------------------------------------------------------------------- paper chain
 
 ThetaReading = Literal["printed", "inverse"]
+THETA_READINGS: tuple[str, ...] = ("printed", "inverse")
+
+#: The θ reading everywhere by default (library, every CLI command): the inverse one,
+#: with which the paper's figures were made (erratum 9 in ``docs/errata.md``).
+DEFAULT_THETA_READING: ThetaReading = "inverse"
 RowsMode = Literal["normalised", "as-printed"]
 
 
-def paper_g(n_states: int, theta: float, theta_reading: ThetaReading = "printed") -> np.ndarray:
+def paper_g(
+    n_states: int, theta: float, theta_reading: ThetaReading = DEFAULT_THETA_READING
+) -> np.ndarray:
     """``g(i, theta) = |2i - |S||^theta |S|^-theta`` (eq. transition_std) for paper states
     ``i = 1..|S|``, returned in 0-based order.
 
-    ``theta_reading="inverse"`` uses the exponent ``1/theta`` instead: then ``theta -> inf``
-    makes transitions deterministic (see erratum 9 in ``docs/errata.md``).
+    ``theta_reading="inverse"`` (the default) uses the exponent ``1/theta``: then
+    ``theta -> inf`` makes transitions deterministic, as in the paper's figures;
+    ``"printed"`` uses ``theta`` as printed (erratum 9 in ``docs/errata.md``).
     """
     n_states = check_int(n_states, "n_states", low=1)
     theta = check_real(theta, "theta", low=0.0, low_open=True)
-    if theta_reading not in ("printed", "inverse"):
-        raise ValueError(f"theta_reading must be 'printed' or 'inverse', got {theta_reading!r}")
+    check_choice(theta_reading, "theta_reading", THETA_READINGS)
     expo = theta if theta_reading == "printed" else 1.0 / theta
     i = np.arange(1, n_states + 1)
     return (np.abs(2 * i - n_states) / n_states) ** expo
@@ -400,7 +477,7 @@ def paper_chain(
     theta: float = 1.0,
     *,
     rows: RowsMode = "normalised",
-    theta_reading: ThetaReading = "printed",
+    theta_reading: ThetaReading = DEFAULT_THETA_READING,
     mu0: ArrayLike | None = None,
 ) -> MarkovSource:
     """The chain of eq. (transition_prob) of the paper.
@@ -420,8 +497,9 @@ def paper_chain(
     rows : {"normalised", "as-printed"}
         ``"normalised"`` (default) divides the reversed rows by 2; ``"as-printed"`` keeps
         them and therefore raises the row-stochastic validation error (erratum 1).
-    theta_reading : {"printed", "inverse"}
-        Exponent ``theta`` as printed, or ``1/theta`` (erratum 9).
+    theta_reading : {"inverse", "printed"}
+        Exponent ``1/theta`` (default, the reading of the paper's figures) or ``theta`` as
+        printed (erratum 9).
     mu0 : array_like, optional
         Initial law; defaults to the stationary law.
 
@@ -435,8 +513,7 @@ def paper_chain(
     ...
     ValueError: P must be row-stochastic; row 1 sums to 2.0 (8 row(s) off by more than 1e-09)
     """
-    if rows not in ("normalised", "as-printed"):
-        raise ValueError(f"rows must be 'normalised' or 'as-printed', got {rows!r}")
+    check_choice(rows, "rows", ("normalised", "as-printed"))
     _check_dense(check_int(n_states, "n_states", low=1), "n_states")
     g = paper_g(n_states, theta, theta_reading)
     n = n_states
@@ -462,10 +539,8 @@ def sample_path(
     source: MarkovSource, n_steps: int, rng: np.random.Generator
 ) -> NDArray[np.int64]:
     """Sample ``s(0), ..., s(n_steps - 1)`` with ``s(0) ~ mu0`` using ``rng`` only."""
-    if not isinstance(source, MarkovSource):
-        raise ValueError(f"source must be a MarkovSource, got {type(source).__name__}")
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError("rng must be a numpy.random.Generator")
+    check_type(source, "source", MarkovSource)
+    check_type(rng, "rng", np.random.Generator)
     n_steps = check_int(n_steps, "n_steps", low=1)
     cum = np.cumsum(source.P, axis=1)
     cum[:, -1] = 1.0
@@ -484,7 +559,7 @@ def sample_path(
 
 def _check_dense(n: int, name: str) -> None:
     if n * n > MAX_DENSE_ENTRIES:
-        raise ValueError(
+        raise InvalidArgument(name,
             f"{name}={n} is too large: the {n} x {n} transition matrix exceeds "
             f"MAX_DENSE_ENTRIES={MAX_DENSE_ENTRIES} floats"
         )
@@ -494,9 +569,11 @@ def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
     if isinstance(seed, np.random.Generator):
         return seed
     if seed is None:
-        raise ValueError("seed must be an int or a numpy.random.Generator (no hidden global RNG)")
+        raise InvalidArgument(
+            "seed", "seed must be an int or a numpy.random.Generator (no hidden global RNG)"
+        )
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise ValueError(
+        raise InvalidArgument("seed",
             f"seed must be a non-negative int or a numpy.random.Generator, got {seed!r}"
         )
     return np.random.default_rng(int(seed))

@@ -26,20 +26,43 @@ paper leaves open). Two Eve models:
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from goeformal._validation import check_int, check_real
+from goeformal._validation import (
+    check_choice,
+    check_int,
+    check_interval,
+    check_real,
+    check_type,
+)
 from goeformal.chains import MarkovSource
-from goeformal.eavesdropping import EveModel, EveTracker, Method
-from goeformal.scheduling import TimingPolicy
+from goeformal.eavesdropping import (
+    SMOOTHERS,
+    EveModel,
+    EveTracker,
+    Smoother,
+    track,
+)
+from goeformal.errors import InvalidArgument
+from goeformal.scheduling import Baselines, TimingPolicy, follow
 
-__all__ = ["ADE", "EveKind", "ade_chooser", "ade_rule", "make_eve_tracker", "predict_leakage"]
+__all__ = [
+    "ADE",
+    "EVE_KINDS",
+    "BobController",
+    "EveKind",
+    "ade_chooser",
+    "ade_rule",
+    "make_eve_tracker",
+    "predict_leakage",
+]
 
 EveKind = Literal["naive", "aware"]
+EVE_KINDS: tuple[str, ...] = ("naive", "aware")
 
 GOAL, PERIODIC = 0, 1
 
@@ -55,13 +78,12 @@ def ade_rule(xi: int, l_sem: float, l_per: float, l_min: float, l_max: float) ->
     (0, 1)
     """
     if isinstance(xi, bool) or xi not in (GOAL, PERIODIC):
-        raise ValueError(f"xi must be {GOAL} (goal-oriented) or {PERIODIC} (periodic), got {xi!r}")
+        raise InvalidArgument(
+            "xi", f"xi must be {GOAL} (goal-oriented) or {PERIODIC} (periodic), got {xi!r}"
+        )
     check_real(l_sem, "l_sem")
     check_real(l_per, "l_per")
-    lo = check_real(l_min, "l_min", low=0.0, high=1.0)
-    hi = check_real(l_max, "l_max", low=0.0, high=1.0)
-    if lo > hi:
-        raise ValueError(f"l_min must be <= l_max, got l_min={lo}, l_max={hi}")
+    check_interval(l_min, l_max, "l_min", "l_max", low=0.0, high=1.0)
     return _ade_rule(xi, l_sem, l_per, l_min, l_max)
 
 
@@ -78,8 +100,7 @@ def predict_leakage(tracker: EveTracker, tau: int, tau_table: NDArray[np.int64] 
 
     An interval that Eve's current belief rules out is predicted with the blind update:
     its value is never used for a state Eve considers possible."""
-    if not isinstance(tracker, EveTracker):
-        raise ValueError(f"tracker must be an EveTracker, got {type(tracker).__name__}")
+    check_type(tracker, "tracker", EveTracker)
     tau = check_int(tau, "tau", low=1, high=tracker.model.t_max)
     t = tracker.clone(tau_table=tau_table, on_impossible="blind")
     best = -np.inf
@@ -93,6 +114,10 @@ def predict_leakage(tracker: EveTracker, tau: int, tau_table: NDArray[np.int64] 
 class ADE:
     """Adaptive Defence against Eavesdropping (Alg. 1).
 
+    ADE owns the leakage it controls: its delay ``D`` and Eve's smoother are parameters of
+    the countermeasure, and every function that runs ADE reads them from here. Every
+    parameter after ``policy`` is keyword-only.
+
     Parameters
     ----------
     policy : TimingPolicy
@@ -104,49 +129,49 @@ class ADE:
     D : int
         Delay of the leakage Bob controls.
     eve : {"naive", "aware"}
-    method : {"exact", "paper"}
-        Eve's smoother used for the predictions.
+    smoother : {"exact", "paper"}
+        Eve's smoother used for the predictions (and by the Eve that ADE faces).
 
     Examples
     --------
     >>> import numpy as np
     >>> from goeformal.chains import MarkovSource
-    >>> from goeformal.countermeasures import ADE
-    >>> from goeformal.experiments import simulate
     >>> from goeformal.scheduling import TimingPolicy
     >>> src = MarkovSource([[0.9, 0.1], [0.5, 0.5]])
     >>> ade = ADE(TimingPolicy([4, 1], 4), period=2, l_min=0.4, l_max=0.6, D=1, eve="aware")
     >>> ade.tables().tolist()               # intervals: mode 0 (σ) and mode 1 (PP)
     [[4, 1], [2, 2]]
-    >>> ep = simulate(src, ade, 50, np.random.default_rng(0), beta=0.5, D=1)
-    >>> ep.mode[:12].tolist()               # ADE's mode at each step: 1 = periodic polling
-    [1, 1, 0, 0, 0, 0, 1, 1, 0, 1, 1, 0]
-    >>> s = ep.summary(l_max=0.6)
-    >>> s["periodic_fraction"], round(s["mean_leakage"], 4)
-    (0.4, 0.2269)
+    >>> bob = BobController(src, ade)
+    >>> pulls = [bool(y) for _ in track(bob.tracker, bob.pulls([0, 1, 1, 0, 0, 0, 1, 0]))
+    ...          for y in [bob.tracker.last_pull == bob.tracker.n]]
+    >>> len(pulls), pulls[0]
+    (8, True)
     """
 
     policy: TimingPolicy
+    _: KW_ONLY
     period: int
     l_min: float = 0.4
     l_max: float = 0.6
     D: int = 5
     eve: EveKind = "naive"
-    method: Method = "exact"
+    smoother: Smoother = "exact"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.policy, TimingPolicy):
-            raise ValueError(f"policy must be a TimingPolicy, got {type(self.policy).__name__}")
+        check_type(self.policy, "policy", TimingPolicy)
         check_int(self.period, "period", low=1, high=self.policy.t_max)
-        lo = check_real(self.l_min, "l_min", low=0.0, high=1.0)
-        hi = check_real(self.l_max, "l_max", low=0.0, high=1.0)
-        if lo > hi:
-            raise ValueError(f"l_min must be <= l_max, got l_min={lo}, l_max={hi}")
+        check_interval(self.l_min, self.l_max, "l_min", "l_max", low=0.0, high=1.0)
         check_int(self.D, "D", low=0)
-        if self.eve not in ("naive", "aware"):
-            raise ValueError(f"eve must be 'naive' or 'aware', got {self.eve!r}")
-        if self.method not in ("exact", "paper"):
-            raise ValueError(f"method must be 'exact' or 'paper', got {self.method!r}")
+        check_choice(self.eve, "eve", EVE_KINDS)
+        check_choice(self.smoother, "smoother", SMOOTHERS)
+
+    @classmethod
+    def from_baselines(cls, baselines: Baselines, **options: object) -> ADE:
+        """ADE between MPI's ``σ`` and the best periodic polling of ``baselines``
+        (:func:`goeformal.scheduling.schedule_baselines`); ``options`` are the thresholds,
+        ``D``, ``eve`` and ``smoother``."""
+        check_type(baselines, "baselines", Baselines)
+        return cls(baselines.sigma, period=baselines.period, **options)  # type: ignore[arg-type]
 
     def tables(self) -> NDArray[np.int64]:
         """``tau_table[ξ, s]``: ``σ(s)`` in mode 0, ``T`` in mode 1."""
@@ -179,54 +204,142 @@ class ADE:
 def make_eve_tracker(
     source: MarkovSource,
     bob: TimingPolicy | ADE,
-    D: int,
+    D: int | None = None,
     *,
-    method: Method = "exact",
+    smoother: Smoother | None = None,
 ) -> EveTracker:
-    """Eve's tracker against ``bob``: a fixed timing policy, or ADE with its Eve model.
+    """Eve's tracker against ``bob``: a fixed timing policy (``D`` required, ``smoother``
+    default ``"exact"``), or ADE with its Eve model, its ``D`` and its smoother (then ``D``
+    and ``smoother`` must not be passed: ADE owns them).
 
-    For ADE the tracker is also the public state from which Bob's own mode map is read
-    (``tracker.epoch_joint`` / the mode map of the last epoch), so Bob and the aware Eve
-    use one computation.
+    For ADE the tracker is also the public state from which Bob's own mode map is read,
+    so Bob and the aware Eve use one computation.
     """
+    check_type(source, "source", MarkovSource)
     if isinstance(bob, TimingPolicy):
-        return EveTracker(EveModel(source, bob), D, method=method)
-    if not isinstance(bob, ADE):
-        raise ValueError(f"bob must be a TimingPolicy or an ADE, got {type(bob).__name__}")
-    if check_int(D, "D", low=0) != bob.D:
-        raise ValueError(f"D must equal the ADE's own D={bob.D}, got {D}")
+        if D is None:
+            raise InvalidArgument("D", "D is required for a fixed timing policy")
+        return EveTracker(EveModel(source, bob), D, smoother=smoother or "exact")
+    check_type(bob, "bob", (TimingPolicy, ADE))
+    for name, value in (("D", D), ("smoother", smoother)):
+        if value is not None:
+            raise InvalidArgument(
+                name, f"{name} must not be passed with ADE, which owns it ({name}="
+                f"{getattr(bob, name)!r}); set it on the ADE"
+            )
     model = bob.eve_model(source)
     if bob.eve == "naive":
-        return EveTracker(model, D, method=method, on_impossible="blind")
+        return EveTracker(model, bob.D, smoother=bob.smoother, on_impossible="blind")
     tables = bob.tables()
 
     def dynamics(tr: EveTracker, t: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         return bob.mode_map(tr), tables
 
-    return EveTracker(model, D, method=method, on_impossible="raise", dynamics=dynamics, n_modes=2)
+    return EveTracker(
+        model, bob.D, smoother=bob.smoother, on_impossible="raise", dynamics=dynamics,
+        n_modes=2,
+    )
+
+
+class BobController:
+    """Bob's decisions along one episode, for a timing policy or ADE.
+
+    :meth:`choose` gives the interval after a pull; :meth:`pulls` runs it along a state
+    path through the one stepper :func:`goeformal.scheduling.follow`. For ADE,
+    :attr:`tracker` is the public belief its decisions read; it must be driven by
+    :func:`goeformal.eavesdropping.track` along the same pulls (the simulator does so,
+    and reads Eve's leakage from it). :attr:`decisions` records ``(step, mode, τ)`` at
+    every pull.
+
+    Parameters
+    ----------
+    source : MarkovSource
+    bob : TimingPolicy or ADE
+    D, smoother :
+        Eve's delay and smoother for a fixed policy's tracker (omit both for ADE, which
+        owns them; omit ``D`` for a fixed policy to run without a tracker).
+    """
+
+    def __init__(
+        self,
+        source: MarkovSource,
+        bob: TimingPolicy | ADE,
+        D: int | None = None,
+        *,
+        smoother: Smoother | None = None,
+    ) -> None:
+        check_type(source, "source", MarkovSource)
+        check_type(bob, "bob", (TimingPolicy, ADE))
+        sig = bob.policy.sigma if isinstance(bob, ADE) else bob.sigma
+        if sig.size != source.n_states:
+            raise InvalidArgument(
+                "bob", f"bob's policy has {sig.size} states but the source has {source.n_states}"
+            )
+        self.source = source
+        self.bob = bob
+        self.tracker: EveTracker | None = (
+            None if isinstance(bob, TimingPolicy) and D is None
+            else make_eve_tracker(source, bob, D, smoother=smoother)
+        )
+        self.mode = GOAL
+        self.decisions: list[tuple[int, int, int]] = []
+        self._tables = bob.tables() if isinstance(bob, ADE) else sig[None, :]
+
+    @property
+    def D(self) -> int | None:
+        return None if self.tracker is None else self.tracker.D
+
+    def choose(self, n: int, s: int) -> int:
+        """The interval ``τ`` after Bob's pull at step ``n`` that received ``s`` (for ADE,
+        Alg. 1 on the public history: the tracker must have observed step ``n``)."""
+        bob = self.bob
+        if isinstance(bob, ADE):
+            tr = self.tracker
+            assert tr is not None
+            if tr.n != n or tr.last_pull != n:
+                raise RuntimeError(
+                    f"ADE's tracker is at step {tr.n} (last pull {tr.last_pull}), not at the "
+                    f"pull of step {n}: drive it with goeformal.eavesdropping.track"
+                )
+            mm = bob.mode_map(tr) if bob.eve == "naive" else tr.last_mode_map
+            self.mode = int(mm[self.mode, s])
+        tau = int(self._tables[self.mode, s])
+        self.decisions.append((n, self.mode, tau))
+        return tau
+
+    def pulls(self, states: Sequence[int] | NDArray[np.int64]):
+        """``y(n)`` along ``states`` (a generator on :func:`~goeformal.scheduling.follow`)."""
+        return follow(states, self.choose)
 
 
 def ade_chooser(source: MarkovSource, ade: ADE) -> Callable[[Sequence[int], Sequence[int]], int]:
     """ADE as a history-dependent strategy: ``chooser(pull_times, received_states)``
-    returns the next interval, replaying Alg. 1 (and Eve's public belief) on the history.
+    returns the next interval, replaying Alg. 1 (and Eve's public belief) on the history
+    through the same controller, stepper and tracker loop as the simulator.
 
     Used to evaluate ADE exactly by enumeration (``goeformal.game``); the replay makes it
     a pure function of the history.
     """
+    check_type(ade, "ade", ADE)
 
     def chooser(pull_times: Sequence[int], states: Sequence[int]) -> int:
         if len(pull_times) != len(states) or not pull_times or pull_times[0] != 0:
-            raise ValueError("pull_times and states must be equally long and start at step 0")
-        tracker = make_eve_tracker(source, ade, ade.D, method=ade.method)
-        tables = ade.tables()
-        xi = 0
-        for k, (t, s) in enumerate(zip(pull_times, states, strict=True)):
-            if k > 0:
-                for _ in range(t - pull_times[k - 1] - 1):
-                    tracker.observe(False)
-                tracker.observe(True)
-            mm = ade.mode_map(tracker) if ade.eve == "naive" else tracker.last_mode_map
-            xi = int(mm[xi, s])
-        return int(tables[xi, states[-1]])
+            raise InvalidArgument(
+                "pull_times", "pull_times and states must be equally long and start at step 0"
+            )
+        path = np.zeros(int(pull_times[-1]) + 1, dtype=np.int64)
+        path[list(pull_times)] = states
+        bob = BobController(source, ade)
+        assert bob.tracker is not None
+        for _ in track(bob.tracker, bob.pulls(path)):
+            pass
+        times = tuple(n for n, _, _ in bob.decisions)
+        if times != tuple(int(t) for t in pull_times):
+            raise InvalidArgument(
+                "pull_times",
+                f"pull_times {tuple(pull_times)} is not a history ADE produces with these "
+                f"states (it pulls at {times})",
+            )
+        return bob.decisions[-1][2]
 
     return chooser

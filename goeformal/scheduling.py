@@ -18,26 +18,28 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import KW_ONLY, dataclass, field
 from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import as_int_array, check_int, check_real
+from goeformal._results import Result, SolverResult
+from goeformal._validation import as_int_array, check_choice, check_int, check_real, check_type
 from goeformal.chains import (
     MAX_DENSE_ENTRIES,
     MarkovSource,
-    _absorption_probabilities,
-    _stationary_on_class,
     entropy_bits,
-    recurrent_classes,
+    long_run_decomposition,
 )
+from goeformal.errors import InvalidArgument
 
 __all__ = [
     "DEFAULT_GAMMA",
     "DEFAULT_TOL",
+    "Baselines",
     "PolicyMetrics",
     "ScheduleResult",
     "SchedulingProblem",
@@ -45,9 +47,12 @@ __all__ = [
     "best_periodic",
     "brute_force_timing",
     "evaluate_timing",
+    "follow",
     "optimal_timing",
     "policy_iteration",
     "policy_metrics",
+    "pull_pattern",
+    "schedule_baselines",
     "solve_mpi",
 ]
 
@@ -83,8 +88,7 @@ _FLOAT_MAX = float(np.finfo(np.float64).max)
 
 
 def _check_problem(problem: object) -> None:
-    if not isinstance(problem, SchedulingProblem):
-        raise ValueError(f"problem must be a SchedulingProblem, got {type(problem).__name__}")
+    check_type(problem, "problem", SchedulingProblem)
 
 
 @dataclass(frozen=True)
@@ -106,18 +110,24 @@ class TimingPolicy:
         try:
             raw = np.asarray(self.sigma)
         except Exception as exc:  # pragma: no cover - numpy accepts nearly anything
-            raise ValueError(f"sigma must be a 1-D array of integers ({exc})") from None
+            raise InvalidArgument(
+                "sigma", f"sigma must be a 1-D array of integers ({exc})"
+            ) from None
         if raw.ndim != 1 or raw.size == 0:
-            raise ValueError(f"sigma must be a non-empty 1-D array, got shape {raw.shape}")
+            raise InvalidArgument(
+                "sigma", f"sigma must be a non-empty 1-D array, got shape {raw.shape}"
+            )
         if not np.issubdtype(raw.dtype, np.integer):
             if not np.issubdtype(raw.dtype, np.floating) or not np.all(
                 np.isfinite(raw) & (raw == np.round(raw))
             ):
-                raise ValueError("sigma must hold integers")
+                raise InvalidArgument("sigma", "sigma must hold integers")
         out_of_range = (raw < 1) | (raw > t_max)  # before the cast: 1e300 must not wrap
         if np.any(out_of_range):
             bad = raw[out_of_range][0]
-            raise ValueError(f"sigma values must lie in 1..t_max={t_max}, found {bad:g}")
+            raise InvalidArgument(
+                "sigma", f"sigma values must lie in 1..t_max={t_max}, found {bad:g}"
+            )
         sig = raw.astype(np.int64)
         sig.setflags(write=False)
         object.__setattr__(self, "sigma", sig)
@@ -153,6 +163,9 @@ class TimingPolicy:
 class SchedulingProblem:
     """Bob's scheduling MDP over ``(s, Δ)``.
 
+    Every parameter after ``source`` is keyword-only (``β`` and ``γ`` are both floats and
+    must not be swappable by position).
+
     Parameters
     ----------
     source : MarkovSource
@@ -165,13 +178,13 @@ class SchedulingProblem:
     """
 
     source: MarkovSource
+    _: KW_ONLY
     beta: float
     gamma: float = DEFAULT_GAMMA
     t_max: int = 10
 
     def __post_init__(self) -> None:
-        if not isinstance(self.source, MarkovSource):
-            raise ValueError(f"source must be a MarkovSource, got {type(self.source).__name__}")
+        check_type(self.source, "source", MarkovSource)
         object.__setattr__(self, "beta", check_real(self.beta, "beta", low=0.0))
         object.__setattr__(
             self, "gamma", check_real(self.gamma, "gamma", low=0.0, high=1.0, high_open=True)
@@ -179,7 +192,7 @@ class SchedulingProblem:
         object.__setattr__(self, "t_max", check_int(self.t_max, "t_max", low=1))
         scale = (1.0 + self.beta) / (1.0 - self.gamma)
         if not scale * VALUE_SCALE_MARGIN < _FLOAT_MAX:
-            raise ValueError(
+            raise InvalidArgument("beta",
                 f"beta={self.beta!r} is too large for gamma={self.gamma!r}: values of order "
                 f"(1 + beta) / (1 - gamma) = {scale:.3g} overflow float64; lower beta"
             )
@@ -188,9 +201,9 @@ class SchedulingProblem:
     def n_states(self) -> int:
         return self.source.n_states
 
-    @cached_property
+    @property
     def powers(self) -> NDArray[np.float64]:
-        """``[P^0, ..., P^t_max]``."""
+        """``[P^0, ..., P^t_max]`` (read-only, shared with every user of the source)."""
         return self.source.matrix_powers(self.t_max)
 
     @cached_property
@@ -212,12 +225,16 @@ class SchedulingProblem:
     @cached_property
     def map_reward(self) -> NDArray[np.float64]:
         """``m[s, Δ-1] = max_j (P^Δ)[s, j]``: probability Bob's MAP estimate is right."""
-        return self.powers[1:].max(axis=2).T.copy()
+        out = self.powers[1:].max(axis=2).T.copy()
+        out.setflags(write=False)
+        return out
 
     @cached_property
     def map_estimate(self) -> NDArray[np.int64]:
         """``ŝ[s, Δ] = argmax_j (P^Δ)[s, j]`` for ``Δ = 0..t_max`` (lowest index on ties)."""
-        return self.powers.argmax(axis=2).T.copy()
+        out = self.source.map_estimate(self.t_max).copy()
+        out.setflags(write=False)
+        return out
 
     # -- Bellman operator -------------------------------------------------------------
     def q_values(self, V: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -247,11 +264,11 @@ class SchedulingProblem:
         pull = np.asarray(pull, dtype=bool).copy()
         n, T = self.n_states, self.t_max
         if pull.shape != (n, T):
-            raise ValueError(f"pull must have shape ({n}, {T}), got {pull.shape}")
+            raise InvalidArgument("pull", f"pull must have shape ({n}, {T}), got {pull.shape}")
         pull[:, -1] = True
         N = n * T
         if N * N > MAX_DENSE_ENTRIES:
-            raise ValueError(
+            raise InvalidArgument("problem",
                 f"the dense evaluation needs (n_states t_max)^2 = {N * N} floats > "
                 f"MAX_DENSE_ENTRIES={MAX_DENSE_ENTRIES}; lower t_max or use solve_mpi"
             )
@@ -284,15 +301,16 @@ def _sigma_from_pull(pull: NDArray[np.bool_], t_max: int) -> TimingPolicy:
     return TimingPolicy(p.argmax(axis=1) + 1, t_max)
 
 
-@dataclass(frozen=True)
-class ScheduleResult:
+@dataclass(frozen=True, eq=False)
+class ScheduleResult(SolverResult):
     """Result of :func:`solve_mpi` / :func:`policy_iteration`, with its certificate.
 
     ``tolerance`` is the ``eps`` for which the returned policy is certified ``eps``-optimal:
     ``0`` for converged policy iteration, the requested ``tol`` for MPI (or more, when the
     requested one is below float64 resolution; ``message`` then says so), ``inf`` when the
-    method did not converge. Check ``converged`` (or call :meth:`require_converged`, or use
-    :func:`optimal_timing`) before using ``policy``.
+    method did not converge. Check ``success`` (or call :meth:`require_converged`, or use
+    :func:`optimal_timing`) before using ``policy``. ``status`` is ``"converged"`` or
+    ``"max_iter"``.
     """
 
     values: NDArray[np.float64]
@@ -300,10 +318,14 @@ class ScheduleResult:
     policy: TimingPolicy
     iterations: int
     bellman_residual: float
-    converged: bool
+    success: bool
     method: str
     message: str = field(default="")
     tolerance: float = field(default=math.inf)
+
+    @property
+    def status(self) -> str:  # type: ignore[override]
+        return "converged" if self.success else "max_iter"
 
     @property
     def sigma(self) -> NDArray[np.int64]:
@@ -311,7 +333,7 @@ class ScheduleResult:
 
     def require_converged(self) -> ScheduleResult:
         """``self`` if the method converged; else ``RuntimeError`` naming ``max_iter``."""
-        if not self.converged:
+        if not self.success:
             solver, knobs = (
                 ("solve_mpi", "max_iter or tol") if self.method == "mpi"
                 else ("policy_iteration", "max_iter")
@@ -363,15 +385,14 @@ def solve_mpi(
     --------
     >>> from goeformal.chains import paper_chain
     >>> res = solve_mpi(SchedulingProblem(paper_chain(30, 32), beta=1.0))
-    >>> res.converged, res.bellman_residual < 1e-8
+    >>> res.success, res.bellman_residual < 1e-8
     (True, True)
     """
     _check_problem(problem)
     tol = check_real(tol, "tol", low=0.0, low_open=True)
     m = check_int(m, "m", low=0)
     max_iter = check_int(max_iter, "max_iter", low=1)
-    if evaluation not in ("epoch", "step"):
-        raise ValueError(f"evaluation must be 'epoch' or 'step', got {evaluation!r}")
+    check_choice(evaluation, "evaluation", ("epoch", "step"))
     n, T = problem.n_states, problem.t_max
     g = problem.gamma
     r_min = min(1.0 - problem.beta, float(problem.map_reward.min()))
@@ -412,7 +433,7 @@ def solve_mpi(
         policy=_sigma_from_pull(pull, T),
         iterations=it,
         bellman_residual=res,
-        converged=converged,
+        success=converged,
         method="mpi",
         message=(
             f"max_iter={max_iter} reached"
@@ -508,14 +529,13 @@ def evaluate_timing(problem: SchedulingProblem, policy: TimingPolicy) -> NDArray
 
 def _check_policy(problem: SchedulingProblem, policy: TimingPolicy) -> None:
     _check_problem(problem)
-    if not isinstance(policy, TimingPolicy):
-        raise ValueError(f"policy must be a TimingPolicy, got {type(policy).__name__}")
+    check_type(policy, "policy", TimingPolicy)
     if policy.n_states != problem.n_states:
-        raise ValueError(
+        raise InvalidArgument("policy",
             f"policy has {policy.n_states} states but the chain has {problem.n_states}"
         )
     if policy.t_max > problem.t_max or policy.sigma.max() > problem.t_max:
-        raise ValueError(f"policy values must lie in 1..t_max={problem.t_max}")
+        raise InvalidArgument("policy", f"policy values must lie in 1..t_max={problem.t_max}")
 
 
 def brute_force_timing(problem: SchedulingProblem, *, limit: int = 200_000) -> TimingPolicy:
@@ -527,7 +547,7 @@ def brute_force_timing(problem: SchedulingProblem, *, limit: int = 200_000) -> T
     n, T = problem.n_states, problem.t_max
     count = T**n
     if count > limit:
-        raise ValueError(
+        raise InvalidArgument("limit",
             f"brute force needs t_max^n_states = {T}^{n} = {count} evaluations "
             f"> limit={limit}; lower n_states or t_max"
         )
@@ -551,27 +571,21 @@ def _long_run_ratio(
     """Expected long-run ratio of renewal sums ``num/den`` of the chain ``Q`` from ``start``:
     ``sum_c Pr(absorbed in c) (pi_c . num) / (pi_c . den)`` (renewal-reward theorem per
     recurrent class)."""
-    classes = recurrent_classes(Q)
-    absorb = start @ _absorption_probabilities(Q, classes)
-    out = 0.0
-    for w, cls in zip(absorb, classes, strict=True):
-        if w > 0:
-            pi = _stationary_on_class(Q, cls)
-            out += float(w) * float(pi @ num[cls]) / float(pi @ den[cls])
-    return float(out)
+    return float(
+        sum(w * float(pi @ num[cls]) / float(pi @ den[cls])
+            for w, cls, pi in long_run_decomposition(Q, start))
+    )
 
 
 def _epoch_law(Q: NDArray[np.float64], start: NDArray[np.float64]) -> NDArray[np.float64]:
-    classes = recurrent_classes(Q)
-    absorb = start @ _absorption_probabilities(Q, classes)
     nu = np.zeros(Q.shape[0])
-    for w, cls in zip(absorb, classes, strict=True):
-        nu[cls] += w * _stationary_on_class(Q, cls)
+    for w, cls, pi in long_run_decomposition(Q, start):
+        nu[cls] += w * pi
     return nu
 
 
-@dataclass(frozen=True)
-class PolicyMetrics:
+@dataclass(frozen=True, eq=False)
+class PolicyMetrics(Result):
     """Exact long-run figures of a timing policy (no simulation).
 
     ``epoch_law`` is the long-run law of the received state at pull epochs;
@@ -627,9 +641,22 @@ def policy_metrics(problem: SchedulingProblem, policy: TimingPolicy) -> PolicyMe
     )
 
 
+#: Largest ``t_max`` for which :func:`best_periodic` evaluates each period separately
+#: (chains with several recurrent classes or a periodic one, where the epoch law of
+#: periodic polling depends on the period); on the other chains it is one pass.
+MAX_PERIODS_EVALUATED = 5_000
+
+
 def best_periodic(problem: SchedulingProblem) -> tuple[TimingPolicy, PolicyMetrics]:
     """Periodic polling with the period ``T in 1..t_max`` that maximises the exact
     long-run average reward (ties to the shorter period).
+
+    With one aperiodic recurrent class, the law of the received state at the pulls of
+    period-``T`` polling is ``μ`` for every ``T`` (``μ`` is stationary for ``P^T``, which
+    keeps one recurrent class), so the average reward is
+    ``((1 - β) + sum_{Δ<T} μ·m(., Δ)) / T`` and one prefix sum evaluates every period in
+    ``O(|S| t_max)``. Otherwise each period is evaluated exactly by :func:`policy_metrics`,
+    refused beyond :data:`MAX_PERIODS_EVALUATED` periods.
 
     Examples
     --------
@@ -640,9 +667,30 @@ def best_periodic(problem: SchedulingProblem) -> tuple[TimingPolicy, PolicyMetri
     [4, 4] 0.750000 0.0
     """
     _check_problem(problem)
+    n, T_max = problem.n_states, problem.t_max
+    src = problem.source
+    if len(src.recurrent_classes) == 1 and src.period == 1:
+        mu = np.asarray(src.stationary)
+        wait = np.concatenate([[0.0], np.cumsum(mu @ problem.map_reward)])  # sum_{Δ<T}
+        periods = np.arange(1, T_max + 1)
+        avg = ((1.0 - problem.beta) + wait[:-1]) / periods
+        best_T = 1
+        for T in range(2, T_max + 1):
+            if avg[T - 1] > avg[best_T - 1] + VALUE_ATOL:
+                best_T = T
+        pol = TimingPolicy.periodic(best_T, n, T_max)
+        return pol, policy_metrics(problem, pol)
+    if T_max > MAX_PERIODS_EVALUATED:
+        raise InvalidArgument(
+            "t_max",
+            f"t_max={T_max} is too large for best_periodic on a chain with "
+            f"{len(src.recurrent_classes)} recurrent class(es) of period {src.period}: each "
+            f"period needs its own exact evaluation; t_max must be <= "
+            f"MAX_PERIODS_EVALUATED={MAX_PERIODS_EVALUATED}",
+        )
     best: tuple[TimingPolicy, PolicyMetrics] | None = None
-    for T in range(1, problem.t_max + 1):
-        pol = TimingPolicy.periodic(T, problem.n_states, problem.t_max)
+    for T in range(1, T_max + 1):
+        pol = TimingPolicy.periodic(T, n, T_max)
         met = policy_metrics(problem, pol)
         if best is None or met.average_reward > best[1].average_reward + VALUE_ATOL:
             best = (pol, met)
@@ -650,17 +698,80 @@ def best_periodic(problem: SchedulingProblem) -> tuple[TimingPolicy, PolicyMetri
     return best
 
 
+@dataclass(frozen=True, eq=False)
+class Baselines(Result):
+    """Bob's two reference schedules on one problem, built once (:func:`schedule_baselines`).
+
+    Attributes
+    ----------
+    problem : SchedulingProblem
+    mpi : ScheduleResult
+        MPI's converged result; ``mpi.policy`` is the goal-oriented ``σ``.
+    pp : TimingPolicy
+        The best periodic polling (:func:`best_periodic`).
+    pp_metrics : PolicyMetrics
+    """
+
+    problem: SchedulingProblem
+    mpi: ScheduleResult
+    pp: TimingPolicy
+    pp_metrics: PolicyMetrics
+
+    @property
+    def sigma(self) -> TimingPolicy:
+        """MPI's timing policy ``σ``."""
+        return self.mpi.policy
+
+    @property
+    def period(self) -> int:
+        """The best PP period ``T``."""
+        return int(self.pp.sigma[0])
+
+    @cached_property
+    def mpi_metrics(self) -> PolicyMetrics:
+        return policy_metrics(self.problem, self.mpi.policy)
+
+
+def schedule_baselines(problem: SchedulingProblem, **mpi_options: object) -> Baselines:
+    """MPI's ``σ`` (converged, else ``RuntimeError``) and the best periodic polling: the one
+    place where goeformal builds the pair that every experiment, benchmark and CLI command
+    compares (and ADE switches between)."""
+    _check_problem(problem)
+    res = solve_mpi(problem, **mpi_options).require_converged()  # type: ignore[arg-type]
+    pp, pm = best_periodic(problem)
+    return Baselines(problem, res, pp, pm)
+
+
+def follow(states: Iterable[int], choose: Callable[[int, int], int]) -> Iterator[bool]:
+    """Bob following a strategy along a state path: yields ``y(n)`` for ``n = 0, 1, ...``.
+
+    Bob pulls at step 0; after a pull at step ``n`` that received ``s(n)``, he pulls again
+    ``τ = choose(n, s(n))`` steps later. The one stepper of goeformal: :func:`pull_pattern`,
+    the episode simulator and ADE's replay (:func:`goeformal.countermeasures.ade_chooser`)
+    all run on it. ``choose`` is called when the consumer asks for ``y(n + 1)``, i.e. after
+    it has consumed ``y(n) = True``: a consumer that updates Eve's public belief on ``y(n)``
+    first (:func:`goeformal.eavesdropping.track`) lets ``choose`` read that belief.
+    """
+    next_pull = 0
+    for n, s in enumerate(states):
+        if n == next_pull:
+            yield True
+            tau = choose(n, int(s))
+            if isinstance(tau, bool) or not isinstance(tau, int | np.integer) or tau < 1:
+                raise InvalidArgument(
+                    "choose", f"choose must return an interval >= 1, got {tau!r} at step {n}"
+                )
+            next_pull = n + int(tau)
+        else:
+            yield False
+
+
 def pull_pattern(states: ArrayLike, policy: TimingPolicy) -> NDArray[np.bool_]:
     """Pulls made by a Bob following ``policy`` on the state path ``states``: a pull at
-    step 0, then ``σ(s)`` steps after each received ``s``."""
-    if not isinstance(policy, TimingPolicy):
-        raise ValueError(f"policy must be a TimingPolicy, got {type(policy).__name__}")
+    step 0, then ``σ(s)`` steps after each received ``s`` (:func:`follow`)."""
+    check_type(policy, "policy", TimingPolicy)
     x = as_int_array(states, "states", ndim=1)
     if x.min() < 0 or x.max() >= policy.n_states:
-        raise ValueError(f"states must lie in 0..{policy.n_states - 1}")
-    pulls = np.zeros(x.size, dtype=bool)
-    t = 0
-    while t < x.size:
-        pulls[t] = True
-        t += int(policy.sigma[x[t]])
-    return pulls
+        raise InvalidArgument("states", f"states must lie in 0..{policy.n_states - 1}")
+    sig = policy.sigma
+    return np.fromiter(follow(x, lambda n, s: int(sig[s])), dtype=bool, count=x.size)

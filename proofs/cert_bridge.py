@@ -7,7 +7,7 @@
    paper's product of marginals gives (1/3, 2/3, 0) where the exact belief is (1/2, 1/2, 0),
    although s(t_k) is known exactly and the pattern ends with a pull.
 3. Sufficient conditions for coincidence: both epoch states known; an i.i.d. source.
-4. goeformal's smooth(method="exact") and method="paper" reproduce 1 and 2.
+4. goeformal's smooth(smoother="exact") and smoother="paper" reproduce 1 and 2.
 
     .venv/bin/python proofs/cert_bridge.py
 """
@@ -84,7 +84,7 @@ def counterexample() -> None:
     assert exact[2] == frac_vector([1, 1, 0]) and paper == frac_vector([1, 2, 0])
     m = model_of(P, mu0, sigma, 2)
     assert max_abs_diff(smooth(m, np.array(y)).posteriors, exact) <= 1e-12
-    assert max_abs_diff(smooth(m, np.array(y), method="paper").posteriors[2], paper) <= 1e-12
+    assert max_abs_diff(smooth(m, np.array(y), smoother="paper").posteriors[2], paper) <= 1e-12
     print(f"counterexample: exact Pr(s(2) | y) = {[str(x) for x in exact[2]]}, "
           f"paper product = {[str(x) for x in paper]} (goeformal agrees with both)")
 

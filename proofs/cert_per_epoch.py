@@ -9,7 +9,7 @@ probability on steps 0..6:
    b_K(s) = [σ(s) > n - t_K], and after the last pull Pr(s(t_K + ℓ) | y) ∝ (f_K ⊙ b_K) P^ℓ;
 3. the paper's uniform b_K gives a different answer at t_K exactly when the silence
    indicator is not constant on the support of f_K (counted and shown);
-4. goeformal's smoother (method="exact") equals the enumeration.
+4. goeformal's smoother (smoother="exact") equals the enumeration.
 
     .venv/bin/python proofs/cert_per_epoch.py
 """

@@ -94,7 +94,7 @@ def certify(name, W, w0, beta, gamma, t_max) -> None:
         assert all(start[s] >= start[p] for p in periodic)  # discounted: Talli holds
         assert avg[s] < avg[best_pp], (s, avg[s], avg[best_pp])  # average: it fails
     prob = SchedulingProblem(MarkovSource(np.array(P, dtype=float), np.array(mu0, dtype=float)),
-                             float(beta), float(gamma), t_max)
+                             beta=float(beta), gamma=float(gamma), t_max=t_max)
     mpi = tuple(int(v) for v in solve_mpi(prob).policy.sigma)
     assert mpi in opt, (mpi, opt)
     print(f"{name}, β = {beta}, t_max = {t_max}, μ0 = {[str(x) for x in mu0]}:")

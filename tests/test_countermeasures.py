@@ -10,7 +10,7 @@ import pytest
 from goeformal.chains import MarkovSource, entropy_bits, random_ergodic
 from goeformal.countermeasures import ADE, ade_rule, make_eve_tracker, predict_leakage
 from goeformal.eavesdropping import EveModel, EveTracker
-from goeformal.experiments import simulate
+from goeformal.studies.episodes import simulate
 from goeformal.scheduling import TimingPolicy
 
 

@@ -701,7 +701,7 @@ def test_paper_method_differs_from_exact_by_hand():
     m = EveModel(MarkovSource(P, np.full(3, 1 / 3)), TimingPolicy([1, 1, 2], 2))
     y = [1, 1, 0]
     ex = smooth(m, y).posteriors
-    pa = smooth(m, y, method="paper").posteriors
+    pa = smooth(m, y, smoother="paper").posteriors
     np.testing.assert_allclose(ex[0], [6 / 7, 1 / 7, 0], atol=1e-14)
     np.testing.assert_allclose(ex[1], [0, 0, 1], atol=1e-14)
     np.testing.assert_allclose(pa[0], [0.5, 0.5, 0], atol=1e-14)
@@ -723,14 +723,14 @@ def test_paper_bridge_double_counts_by_hand():
     m = EveModel(MarkovSource(P, mu0), TimingPolicy.periodic(2, 2, 2))
     y = [1, 0, 1]
     ex = smooth(m, y).posteriors
-    pa = smooth(m, y, method="paper").posteriors
+    pa = smooth(m, y, smoother="paper").posteriors
     np.testing.assert_allclose(ex, [mu0, mu0 @ P, mu0 @ P @ P], atol=1e-14)
     np.testing.assert_allclose(pa[[0, 2]], ex[[0, 2]], atol=1e-14)
     bridge = (mu0 @ P) * (P @ (mu0 @ P @ P))
     np.testing.assert_allclose(pa[1], bridge / bridge.sum(), atol=1e-14)
     assert pa[1, 0] > ex[1, 0] + 0.1  # 0.843 vs 0.74
     L_ex = leakage_trace(m, y, 2).leakage[-1]
-    L_pa = leakage_trace(m, y, 2, method="paper").leakage[-1]
+    L_pa = leakage_trace(m, y, 2, smoother="paper").leakage[-1]
     assert L_pa > L_ex + 0.05
 
 
@@ -739,13 +739,13 @@ def test_paper_method_runs_and_differs_on_random_cases():
     n_diff = 0
     for _ in range(100):
         model, y = random_case(rng)
-        pa = smooth(model, y, method="paper").posteriors
+        pa = smooth(model, y, smoother="paper").posteriors
         assert np.all(np.isfinite(pa)) and np.all(pa >= 0)
         np.testing.assert_allclose(pa.sum(axis=1), 1.0, atol=1e-12)
         ex = brute_force_posteriors(model, y)
         n_diff += bool(np.abs(pa - ex).max() > 1e-6)
         if model.mu_entropy > 1e-9:
-            tr = leakage_trace(model, y, 2, method="paper")
+            tr = leakage_trace(model, y, 2, smoother="paper")
             assert np.all(np.isfinite(tr.leakage)) and tr.method == "paper"
     assert n_diff >= 10
 
@@ -765,7 +765,7 @@ def test_paper_method_exact_at_pull_epochs_iff_silence_is_uninformative():
     for _ in range(300):
         model, y = random_case(rng)
         ex = brute_force_posteriors(model, y)
-        pa = smooth(model, y, method="paper").posteriors
+        pa = smooth(model, y, smoother="paper").posteriors
         pulls = np.flatnonzero(y)
         if _silence_uninformative(model, y):
             n_uninf += 1
@@ -786,7 +786,7 @@ def test_paper_method_bridge_formula_by_hand():
         model, y = random_case(rng)
         if y[-1] == 0 or y.sum() < 2:
             continue
-        pa = smooth(model, y, method="paper").posteriors
+        pa = smooth(model, y, smoother="paper").posteriors
         P = model.source.P
         pulls = np.flatnonzero(y)
         for a, b in itertools.pairwise(pulls):

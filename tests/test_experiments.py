@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from goeformal.experiments import (
+from goeformal.studies.episodes import (
     Config,
     Setting,
     bob_for,
@@ -19,7 +19,7 @@ SETTING = Setting()  # β = 1, θ = 32 (inverse reading), D = 5, L_min/L_max = 0
 
 
 def _episodes(kind: str, n: int = 3, steps: int = 200, setting: Setting = SETTING):
-    src, bob = bob_for(Config(setting, kind, steps))  # type: ignore[arg-type]
+    src, bob = bob_for(Config(setting, policy=kind, n_steps=steps))  # type: ignore[arg-type]
     return [
         simulate(src, bob, steps, np.random.default_rng([11, e]), beta=setting.beta,
                  D=setting.D).summary(setting.l_max)
@@ -56,7 +56,7 @@ def test_rewards_order_pp_ade_mpi(fig3_runs):
 
 
 def test_episode_records_are_consistent():
-    src, bob = bob_for(Config(SETTING, "mpi", 120))
+    src, bob = bob_for(Config(SETTING, policy="mpi", n_steps=120))
     ep = simulate(src, bob, 120, np.random.default_rng(3), beta=1.0, D=5)
     assert ep.pulls[0]
     # the realised reward is 1 - β at pulls and δ(s, ŝ) elsewhere
@@ -69,7 +69,7 @@ def test_episode_records_are_consistent():
 
 
 def test_same_seed_same_result_and_different_seed_differs():
-    src, bob = bob_for(Config(SETTING, "ade", 80))
+    src, bob = bob_for(Config(SETTING, policy="ade", n_steps=80))
     a = simulate(src, bob, 80, np.random.default_rng(5), beta=1.0, D=5)
     b = simulate(src, bob, 80, np.random.default_rng(5), beta=1.0, D=5)
     c = simulate(src, bob, 80, np.random.default_rng(6), beta=1.0, D=5)
@@ -77,7 +77,7 @@ def test_same_seed_same_result_and_different_seed_differs():
     assert not np.array_equal(a.states, c.states)
 
 
-CONFIGS = [Config(Setting(beta=b), k, 60) for b in (0.6, 1.4) for k in ("pp", "mpi", "ade")]
+CONFIGS = [Config(Setting(beta=b), policy=k, n_steps=60) for b in (0.6, 1.4) for k in ("pp", "mpi", "ade")]
 
 
 def test_sweep_is_identical_for_one_and_two_workers():

@@ -58,9 +58,9 @@ P2 = np.array([[0.9, 0.1], [0.2, 0.8]])
 SRC2 = MarkovSource(P2)
 SRC1 = MarkovSource([[1.0]])
 POL2 = TimingPolicy([1, 2], 3)
-PROB2 = SchedulingProblem(SRC2, 1.0, t_max=3)
+PROB2 = SchedulingProblem(SRC2, beta=1.0, t_max=3)
 MODEL2 = EveModel(SRC2, POL2)
-GAME2 = gm.TimingGame(SRC2, 3, 0, 0.5, 1.0, 2)
+GAME2 = gm.TimingGame(SRC2, horizon=3, D=0, beta=0.5, epsilon=1.0, t_max=2)
 RNG = np.random.default_rng(0)
 
 
@@ -332,7 +332,7 @@ def test_dense_size_guards():
     rejects(lambda: ch.random_ergodic(10**5, 0), "n")
     msg = rejects(lambda: SRC2.matrix_powers(10**9), "t_max")
     assert "lower t_max" in msg
-    rejects(lambda: SchedulingProblem(SRC2, 1.0, t_max=10**9).powers, "t_max")
+    rejects(lambda: SchedulingProblem(SRC2, beta=1.0, t_max=10**9).powers, "t_max")
 
 
 # --------------------------------------------------------------------------- scheduling
@@ -389,10 +389,10 @@ def test_bad_timing_policies_are_refused(data, t_max):
         (lambda v: TimingPolicy.periodic(v, 3, 4), "period", bad_ints(1, 4)),
         (lambda v: TimingPolicy.periodic(1, v, 4), "n_states", bad_ints(1)),
         (lambda v: TimingPolicy.periodic(1, 3, v), "t_max", bad_ints(1)),
-        (lambda v: SchedulingProblem(SRC2, v), "beta", bad_reals(0)),
-        (lambda v: SchedulingProblem(SRC2, 1.0, v), "gamma", bad_reals(0, 1, high_open=True)),
-        (lambda v: SchedulingProblem(SRC2, 1.0, 0.9, v), "t_max", bad_ints(1)),
-        (lambda v: SchedulingProblem(v, 1.0), "source", st.one_of(st.none(), st.just(P2))),
+        (lambda v: SchedulingProblem(SRC2, beta=v), "beta", bad_reals(0)),
+        (lambda v: SchedulingProblem(SRC2, beta=1.0, gamma=v), "gamma", bad_reals(0, 1, high_open=True)),
+        (lambda v: SchedulingProblem(SRC2, beta=1.0, gamma=0.9, t_max=v), "t_max", bad_ints(1)),
+        (lambda v: SchedulingProblem(v, beta=1.0), "source", st.one_of(st.none(), st.just(P2))),
         (lambda v: sch.solve_mpi(PROB2, tol=v), "tol", bad_reals(0, low_open=True)),
         (lambda v: sch.solve_mpi(PROB2, m=v), "m", bad_ints(0)),
         (lambda v: sch.solve_mpi(PROB2, max_iter=v), "max_iter", bad_ints(1)),
@@ -425,7 +425,7 @@ def test_scheduling_wrong_objects_and_shapes():
     rejects(lambda: sch.policy_metrics(PROB2, TimingPolicy([1, 4], 4)), "policy")
     rejects(lambda: PROB2.evaluate(np.zeros((3, 3))), "pull")
     # values of order beta / (1 - gamma) must stay representable
-    rejects(lambda: SchedulingProblem(SRC2, 1e306, 0.99), "beta")
+    rejects(lambda: SchedulingProblem(SRC2, beta=1e306, gamma=0.99), "beta")
 
 
 @FUZZ
@@ -463,10 +463,10 @@ def test_bad_state_paths_are_refused(data):
 
 
 def test_brute_force_timing_limit():
-    big = SchedulingProblem(MarkovSource(ch.random_ergodic(6, 0)), 1.0, t_max=10)
+    big = SchedulingProblem(MarkovSource(ch.random_ergodic(6, 0)), beta=1.0, t_max=10)
     msg = rejects(lambda: sch.brute_force_timing(big), "limit")
     assert "10^6 = 1000000" in msg and "lower n_states or t_max" in msg
-    small = SchedulingProblem(SRC2, 1.0, t_max=3)
+    small = SchedulingProblem(SRC2, beta=1.0, t_max=3)
     rejects(lambda: sch.brute_force_timing(small, limit=8), "limit")
     assert sch.brute_force_timing(small, limit=9).n_states == 2  # 3^2 = 9: at the limit
 
@@ -657,11 +657,11 @@ def test_brute_force_and_distribution_limits():
 @pytest.mark.parametrize(
     ("call", "name", "strategy"),
     [
-        (lambda v: cm.ADE(POL2, v), "period", bad_ints(1, 3)),
-        (lambda v: cm.ADE(POL2, 2, l_min=v), "l_min", bad_reals(0, 0.6)),
-        (lambda v: cm.ADE(POL2, 2, l_max=v), "l_max", bad_reals(0.4, 1)),
-        (lambda v: cm.ADE(POL2, 2, D=v), "D", bad_ints(0)),
-        (lambda v: cm.ADE(v, 2), "policy", st.one_of(st.none(), st.just([1, 2]))),
+        (lambda v: cm.ADE(POL2, period=v), "period", bad_ints(1, 3)),
+        (lambda v: cm.ADE(POL2, period=2, l_min=v), "l_min", bad_reals(0, 0.6)),
+        (lambda v: cm.ADE(POL2, period=2, l_max=v), "l_max", bad_reals(0.4, 1)),
+        (lambda v: cm.ADE(POL2, period=2, D=v), "D", bad_ints(0)),
+        (lambda v: cm.ADE(v, period=2), "policy", st.one_of(st.none(), st.just([1, 2]))),
         (lambda v: cm.ade_rule(v, 0.5, 0.5, 0.4, 0.6), "xi", st.one_of(
             st.integers().filter(lambda i: i not in (0, 1)), st.floats(0.01, 0.99),
             st.text(max_size=2), st.none(), st.booleans())),
@@ -682,16 +682,16 @@ def test_bad_scalars_countermeasures(call, name, strategy, data):
 
 
 def test_countermeasures_wrong_objects_and_choices():
-    rejects(lambda: cm.ADE(POL2, 2, eve="psychic"), "eve")
-    rejects(lambda: cm.ADE(POL2, 2, method="guess"), "method")
+    rejects(lambda: cm.ADE(POL2, period=2, eve="psychic"), "eve")
+    rejects(lambda: cm.ADE(POL2, period=2, method="guess"), "method")
     rejects(lambda: cm.predict_leakage(None, 1, None), "tracker")
     rejects(lambda: cm.predict_leakage(ev.EveTracker(MODEL2, 1), 1, [[9, 9]]), "tau_table")
     rejects(lambda: cm.make_eve_tracker(P2, POL2, 1), "source")
     rejects(lambda: cm.make_eve_tracker(SRC2, "mpi", 1), "bob")
     rejects(lambda: cm.make_eve_tracker(SRC1, POL2, 1), "policy")
-    rejects(lambda: cm.make_eve_tracker(SRC2, cm.ADE(POL2, 2, D=2), 5), "D")
+    rejects(lambda: cm.make_eve_tracker(SRC2, cm.ADE(POL2, period=2, D=2), 5), "D")
     rejects(lambda: cm.make_eve_tracker(SRC2, POL2, 1, method="x"), "method")
-    chooser = cm.ade_chooser(SRC2, cm.ADE(POL2, 2, D=1))
+    chooser = cm.ade_chooser(SRC2, cm.ADE(POL2, period=2, D=1))
     rejects(lambda: chooser((1,), (0,)), "pull_times")
     rejects(lambda: chooser((0, 2), (0,)), "pull_times")
 
@@ -734,10 +734,10 @@ def test_bad_settings_are_refused(field, strategy, data):
          st.one_of(st.none(), st.just(P2))),
         (lambda v: ex.simulate(SRC2, v, 5, RNG, beta=1.0, D=1), "bob",
          st.one_of(st.none(), st.just([1, 2]), st.text(max_size=3))),
-        (lambda v: ex.Config(ex.Setting(), v), "policy",
+        (lambda v: ex.Config(ex.Setting(), policy=v), "policy",
          st.text(max_size=3).filter(lambda s: s not in ("pp", "mpi", "ade"))),
-        (lambda v: ex.Config(ex.Setting(), "mpi", v), "n_steps", bad_ints(1)),
-        (lambda v: ex.Config(v, "mpi"), "setting", st.one_of(st.none(), st.integers())),
+        (lambda v: ex.Config(ex.Setting(), policy="mpi", n_steps=v), "n_steps", bad_ints(1)),
+        (lambda v: ex.Config(v, policy="mpi"), "setting", st.one_of(st.none(), st.integers())),
         (lambda v: ex.run_episodes([], v, 0), "n_episodes", bad_ints(1)),
         (lambda v: ex.run_episodes([], 1, v), "seed", bad_ints(0)),
         (lambda v: ex.run_episodes([], 1, 0, jobs=v), "jobs", bad_ints(1)),
@@ -768,10 +768,10 @@ def test_bad_arguments_experiments(call, name, strategy, data):
 
 def test_experiments_mismatches():
     rejects(lambda: ex.simulate(SRC1, POL2, 5, RNG, beta=1.0, D=1), "policy", "source")
-    rejects(lambda: ex.simulate(SRC2, cm.ADE(POL2, 2, D=2), 5, RNG, beta=1.0, D=1), "D")
+    rejects(lambda: ex.simulate(SRC2, cm.ADE(POL2, period=2, D=2), 5, RNG, beta=1.0, D=1), "D")
     rejects(lambda: ex.simulate(SRC2, POL2, 5, RNG, beta=1.0, D=1, states=[0, 1]), "states")
     rejects(lambda: ex.simulate(SRC2, POL2, 5, RNG, beta=1.0, D=1, method="x"), "method")
-    cfg = ex.Config(ex.Setting(n_states=4), "mpi", 10)
+    cfg = ex.Config(ex.Setting(n_states=4), policy="mpi", n_steps=10)
     rejects(lambda: ex.run_episodes([cfg], 1, 0, backend="dask"), "scheduler")
     # a replayed path impossible under P: Eve's observation is impossible, not NaN
     flip = MarkovSource([[0.0, 1.0], [1.0, 0.0]], [1.0, 0.0])
@@ -819,12 +819,12 @@ def test_bad_games_are_refused(field, strategy, data):
         (lambda v: gm.solve_entropy_game(GAME2, tol=v), "tol", bad_reals(0)),
         (lambda v: gm.evaluate_history_dependent(GAME2, lambda t, s: 1, max_histories=v),
          "max_histories", bad_ints(1)),
-        (lambda v: gm.benchmark(GAME2, gamma=v), "gamma", bad_reals(0, 1, high_open=True)),
+        (lambda v: gsd.benchmark(GAME2, gamma=v), "gamma", bad_reals(0, 1, high_open=True)),
         (lambda v: gm.solve_equilibrium(GAME2, method=v), "method", st.text(max_size=3)),
         (lambda v: gm.solve_equilibrium(GAME2, solver=v), "solver", st.text(max_size=3)),
         (lambda v: gm.solve_entropy_game(GAME2, solver=v), "solver",
          st.text(max_size=3).filter(lambda s: s != "SCS")),
-        (lambda v: gm.benchmark(GAME2, payoff=v), "payoff", st.text(max_size=3)),
+        (lambda v: gsd.benchmark(GAME2, payoff=v), "payoff", st.text(max_size=3)),
     ],
     ids=lambda x: x if isinstance(x, str) else "",
 )
@@ -857,24 +857,24 @@ def test_game_wrong_objects_and_results_are_finite():
         rejects(lambda b=bad: gm.solve_equilibrium(b), "game")
         rejects(lambda b=bad: gm.solve_entropy_game(b), "game")
         rejects(lambda b=bad: gm.evaluate_history_dependent(b, lambda t, s: 1), "game")
-        rejects(lambda b=bad: gm.benchmark(b), "game")
+        rejects(lambda b=bad: gsd.benchmark(b), "game")
         rejects(lambda b=bad: gm.payoff_matrix(b), "tables")
         rejects(lambda b=bad: gm.guaranteed_payoff(b, [1.0]), "tables")
         if bad is not None:  # tables=None means "compute them"
             rejects(lambda b=bad: gm.solve_equilibrium(GAME2, tables=b), "tables")
             rejects(lambda b=bad: gm.solve_entropy_game(GAME2, tables=b), "tables")
-    other = gm.game_tables(gm.TimingGame(SRC2, 3, 0, 0.5, 1.0, 2))
+    other = gm.game_tables(gm.TimingGame(SRC2, horizon=3, D=0, beta=0.5, epsilon=1.0, t_max=2))
     rejects(lambda: gm.solve_equilibrium(GAME2, tables=other), "tables")
     rejects(lambda: gm.solve_entropy_game(GAME2, tables=other), "tables")
-    rejects(lambda: gm.benchmark(GAME2, tables=other), "tables")
-    rejects(lambda: gm.benchmark(GAME2, chooser=3), "chooser")
+    rejects(lambda: gsd.benchmark(GAME2, tables=other), "tables")
+    rejects(lambda: gsd.benchmark(GAME2, chooser=3), "chooser")
     rejects(lambda: gm.evaluate_history_dependent(GAME2, 3), "chooser")
     for bad_tau in (0, 3, 1.0, "1", None, True):
         rejects(lambda b=bad_tau: gm.evaluate_history_dependent(GAME2, lambda t, s: b),
                 "chooser")
     # payoffs too large to certify in float64
-    rejects(lambda: gm.TimingGame(SRC2, 3, 0, 1e20, 1.0, 2), "beta")
-    rejects(lambda: gm.TimingGame(SRC2, 3, 0, 0.5, 1e12, 2), "epsilon")
+    rejects(lambda: gm.TimingGame(SRC2, horizon=3, D=0, beta=1e20, epsilon=1.0, t_max=2), "beta")
+    rejects(lambda: gm.TimingGame(SRC2, horizon=3, D=0, beta=0.5, epsilon=1e12, t_max=2), "epsilon")
     # valid calls: finite values, passed certificates
     eq = gm.solve_equilibrium(GAME2)
     ee = gm.solve_equilibrium(GAME2, method="explicit")
@@ -887,16 +887,16 @@ def test_game_wrong_objects_and_results_are_finite():
 
 
 def test_game_size_guards():
-    big = gm.TimingGame(MarkovSource(ch.random_ergodic(6, 0)), 4, 1, 0.5, 1.0, 6)
+    big = gm.TimingGame(MarkovSource(ch.random_ergodic(6, 0)), horizon=4, D=1, beta=0.5, epsilon=1.0, t_max=6)
     msg = rejects(lambda: gm.game_tables(big), "max_policies")
     assert "6^6 = 46656" in msg and "lower t_max or n_states" in msg
     rejects(lambda: gm.solve_equilibrium(big), "max_policies")
-    rejects(lambda: gm.benchmark(big), "max_policies")
-    long = gm.TimingGame(SRC2, 40, 1, 0.5, 1.0, 2)
+    rejects(lambda: gsd.benchmark(big), "max_policies")
+    long = gm.TimingGame(SRC2, horizon=40, D=1, beta=0.5, epsilon=1.0, t_max=2)
     msg = rejects(lambda: gm.game_tables(long), "max_observations")
     assert "lower horizon or D" in msg
     # one state, T_max = 20000: 20000 policies (allowed) but a 20000 x 20000^2 transition
-    wide = gm.TimingGame(SRC1, 3, 0, 0.5, 1.0, 20_000)
+    wide = gm.TimingGame(SRC1, horizon=3, D=0, beta=0.5, epsilon=1.0, t_max=20_000)
     msg = rejects(lambda: gm.game_tables(wide), "max_table_entries")
     assert "20000 x 20000^2" in msg and "lower horizon, D, n_states or t_max" in msg
     msg = rejects(lambda: gm.game_tables(GAME2, max_table_entries=50), "max_table_entries")
@@ -920,9 +920,9 @@ def test_valid_small_chains_run_end_to_end(src, beta, gamma, t_max, steps, D, se
     """1-, 2-, ... state chains, deterministic chains, transient states: schedule,
     smoother, leakage and simulation all work and return finite numbers."""
     assert_finite(src.stationary, src.stationary_entropy)
-    prob = SchedulingProblem(src, beta, gamma, t_max)
+    prob = SchedulingProblem(src, beta=beta, gamma=gamma, t_max=t_max)
     res = sch.solve_mpi(prob)
-    assert res.converged
+    assert res.success
     assert_finite(res.values, res.bellman_residual)
     assert res.sigma.min() >= 1 and res.sigma.max() <= t_max
     pi = sch.policy_iteration(prob)
@@ -971,7 +971,7 @@ def test_valid_small_chains_run_end_to_end(src, beta, gamma, t_max, steps, D, se
 )
 def test_named_edge_chains_end_to_end(P):
     src = MarkovSource(P, np.eye(len(P))[0])
-    prob = SchedulingProblem(src, 0.5, 0.9, 3)
+    prob = SchedulingProblem(src, beta=0.5, gamma=0.9, t_max=3)
     pol = sch.solve_mpi(prob).policy
     for D in (0, 2):
         y = sch.pull_pattern(ch.sample_path(src, 10, np.random.default_rng(1)), pol)
@@ -981,13 +981,13 @@ def test_named_edge_chains_end_to_end(P):
             assert_finite(ev.leakage_trace(model, y, D).leakage)
             assert_finite(ev.brute_force_leakage(model, y[:6], D))
             assert_finite(ev.leakage_distribution(model, 5, D).values)
-            ade = cm.ADE(pol, 2, D=D)
+            ade = cm.ADE(pol, period=2, D=D)
             ep = ex.simulate(src, ade, 10, np.random.default_rng(2), beta=0.5, D=D)
             assert_finite(ep.leakage)
         else:
             rejects(lambda m=model, y=y, D=D: ev.leakage_trace(m, y, D), "mu_entropy")
             rejects(lambda m=model, y=y, D=D: ev.leakage_distribution(m, 5, D), "mu_entropy")
-    g = gm.TimingGame(src, 3, 1, 0.5, 1.0, 2)
+    g = gm.TimingGame(src, horizon=3, D=1, beta=0.5, epsilon=1.0, t_max=2)
     eq = gm.solve_equilibrium(g)
     assert eq.certificate.passed
     assert_finite(eq.value, eq.bob_strategy, eq.eve_strategy)

@@ -389,7 +389,7 @@ TABLES = """
 import hashlib, sys
 from pathlib import Path
 from goeformal.cli import _write_csv
-from goeformal.experiments import figure2_table, grid_table
+from goeformal.studies.episodes import figure2_table, grid_table
 out, jobs = Path(sys.argv[1]), int(sys.argv[2])
 thetas, betas = (2.0, 32.0), (0.6, 1.4)
 _write_csv(figure2_table(thetas, betas), out / "fig2.csv")

@@ -24,7 +24,6 @@ from goeformal.chains import MarkovSource, random_ergodic
 from goeformal.eavesdropping import EveModel, per_step_hmm
 from goeformal.game import (
     TimingGame,
-    benchmark,
     conditional_entropy,
     entropy_guarantee,
     evaluate_history_dependent,
@@ -36,9 +35,6 @@ from goeformal.game import (
     payoff_matrix,
     payoff_matrix_shape,
     policy_guarantee,
-    policy_index,
-    pure_guarantees,
-    scaling_study,
     solve_compact,
     solve_entropy_game,
     solve_equilibrium,
@@ -46,8 +42,9 @@ from goeformal.game import (
     solve_matrix_game,
     stationary_chooser,
 )
-from goeformal.game.model import _transitions
+from goeformal.eavesdropping import per_step_transitions
 from goeformal.scheduling import TimingPolicy, pull_pattern
+from goeformal.studies.game import benchmark, policy_index, pure_guarantees, scaling_study
 
 TOL = 1e-7
 
@@ -57,7 +54,7 @@ TOL = 1e-7
 
 def _game(S, T, N, D, beta, eps, rng):
     src = MarkovSource(random_ergodic(S, rng), rng.dirichlet(np.ones(S)))
-    return TimingGame(src, N, D, beta, eps, T)
+    return TimingGame(src, horizon=N, D=D, beta=beta, epsilon=eps, t_max=T)
 
 
 def _instances(n, seed, max_cols):
@@ -160,7 +157,7 @@ def test_invalid_arguments_name_the_argument(kw, name):
 
 def test_source_must_be_markov_source():
     with pytest.raises(ValueError, match="source must be a MarkovSource"):
-        TimingGame([[1.0]], 3, 0, 0.5, 1.0, 2)  # type: ignore[arg-type]
+        TimingGame([[1.0]], horizon=3, D=0, beta=0.5, epsilon=1.0, t_max=2)  # type: ignore[arg-type]
 
 
 def test_size_guards():
@@ -188,7 +185,7 @@ def test_transitions_match_per_step_hmm():
     rng = np.random.default_rng(3)
     src = MarkovSource(random_ergodic(3, rng))
     pols = np.array([[1, 3, 2], [3, 3, 1], [2, 1, 1]])
-    A = _transitions(np.asarray(src.P), pols, 3)
+    A = per_step_transitions(np.asarray(src.P), pols, 3)
     for b, sig in enumerate(pols):
         hmm = per_step_hmm(EveModel(src, TimingPolicy(sig, 3)))
         np.testing.assert_array_equal(A[b], hmm.transition)
@@ -255,7 +252,7 @@ def test_a_time_aware_chooser_beats_the_stationary_value():
     # (the patterns never move her guess); σ=(3,3) earns R = 1.65 and the chooser
     # R = 0.6·1.975 + 0.4·1.5375 = 1.8, so 1.65 − 0.3·3.35 = 0.645 and 1.8 − 1.005 = 0.795.
     src = MarkovSource(np.array([[0.0, 1.0], [0.5, 0.5]]), np.array([0.6, 0.4]))
-    g = TimingGame(src, 5, 0, 1.2, 0.3, 3)
+    g = TimingGame(src, horizon=5, D=0, beta=1.2, epsilon=0.3, t_max=3)
     eq = solve_equilibrium(g)
     assert eq.certificate.passed
     assert eq.value == pytest.approx(0.645, abs=1e-9)
@@ -374,7 +371,7 @@ def test_matrix_game_known_values():
 def test_paper_equality_form_fails_on_a_game_instance():
     # Erratum 5: M'^T x = 1 asks every Eve rule to be a best response at once, which
     # needs a flat joint law at every information set, impossible for a non-uniform mu0
-    g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), 3, 0, 0.2, 0.5, 2)
+    g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), horizon=3, D=0, beta=0.2, epsilon=0.5, t_max=2)
     M = payoff_matrix(game_tables(g)).matrix
     ok = solve_matrix_game(M)
     eq = solve_matrix_game(M, form="paper-equality")

@@ -16,7 +16,7 @@ from goeformal.scheduling import SchedulingProblem, TimingPolicy, solve_mpi
 @pytest.fixture(scope="module")
 def paper_model() -> EveModel:
     src = paper_chain(30, 32, theta_reading="inverse")
-    return EveModel(src, solve_mpi(SchedulingProblem(src, 1.0)).policy)
+    return EveModel(src, solve_mpi(SchedulingProblem(src, beta=1.0)).policy)
 
 
 def stream_pulls(src: MarkovSource, pol: TimingPolicy, n: int, seed: int) -> Iterator[bool]:

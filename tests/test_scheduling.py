@@ -103,7 +103,7 @@ def random_problem(seed: int):
     beta = float(rng.uniform(0.0, 2.0))
     gamma = float(rng.uniform(0.5, 0.95))
     P = random_ergodic(n, seed=1000 + seed)
-    return SchedulingProblem(MarkovSource(P), beta, gamma, T), P
+    return SchedulingProblem(MarkovSource(P), beta=beta, gamma=gamma, t_max=T), P
 
 
 N_RANDOM = 60
@@ -197,7 +197,7 @@ def test_solver_argument_validation(src2):
         solve_mpi(pr, m=-1)
     with pytest.raises(ValueError, match=r"^max_iter must be >= 1"):
         solve_mpi(pr, max_iter=0)
-    big = SchedulingProblem(MarkovSource(random_ergodic(6, seed=0)), 1.0, 0.9, 10)
+    big = SchedulingProblem(MarkovSource(random_ergodic(6, seed=0)), beta=1.0, gamma=0.9, t_max=10)
     with pytest.raises(ValueError, match=r"10\^6 = 1000000 evaluations > limit=200000"):
         brute_force_timing(big)
 
@@ -207,7 +207,7 @@ def test_solver_argument_validation(src2):
 
 def test_map_reward_and_estimate_match_matrix_powers():
     P = random_ergodic(4, seed=7)
-    pr = SchedulingProblem(MarkovSource(P), 0.5, 0.9, 5)
+    pr = SchedulingProblem(MarkovSource(P), beta=0.5, gamma=0.9, t_max=5)
     pw = own_powers(P, 5)
     np.testing.assert_allclose(pr.map_reward, own_map_reward(P, 5), rtol=0, atol=1e-15)
     for s in range(4):
@@ -221,7 +221,7 @@ def test_map_reward_and_estimate_match_matrix_powers():
 def test_one_state_chain_closed_form(k, beta):
     # P = [[1]]: m = 1 always. W = [(1 - g^(k-1)) / (1 - g) + g^(k-1)(1 - beta)] / (1 - g^k)
     g, T = 0.8, 5
-    pr = SchedulingProblem(MarkovSource([[1.0]]), beta, g, T)
+    pr = SchedulingProblem(MarkovSource([[1.0]]), beta=beta, gamma=g, t_max=T)
     W = evaluate_timing(pr, TimingPolicy([k], T))
     expected = ((1 - g ** (k - 1)) / (1 - g) + g ** (k - 1) * (1 - beta)) / (1 - g**k)
     assert W[0] == pytest.approx(expected, abs=1e-12)
@@ -276,7 +276,7 @@ def test_mpi_pi_bruteforce_agree(seed):
     mpi = solve_mpi(pr)
     pi = policy_iteration(pr)
     bf = brute_force_timing(pr)
-    assert mpi.converged and pi.converged
+    assert mpi.success and pi.success
     for pol in (mpi.policy, pi.policy, bf):
         W = evaluate_timing(pr, pol)
         np.testing.assert_allclose(W, W_best, rtol=0, atol=1e-8)
@@ -316,7 +316,7 @@ def test_mpi_bellman_residual_bound(seed, tol):
     pr, P, *_ = random_case(seed)
     g = pr.gamma
     res = solve_mpi(pr, tol=tol)
-    assert res.converged
+    assert res.success
     V = res.values
     own_res = float(np.abs(own_bellman(P, pr.beta, g, pr.t_max, V) - V).max())
     assert res.bellman_residual == pytest.approx(own_res, abs=1e-12)
@@ -352,11 +352,11 @@ def test_bellman_residual_detects_perturbation(seed):
 def test_mpi_not_converged_flag():
     pr = SchedulingProblem(paper_chain(12, 4), beta=0.8, gamma=0.9, t_max=6)
     res = solve_mpi(pr, max_iter=1, m=0)
-    assert not res.converged and res.iterations == 1 and res.message == "max_iter=1 reached"
+    assert not res.success and res.iterations == 1 and res.message == "max_iter=1 reached"
     assert res.tolerance == math.inf
     assert res.bellman_residual > 1e-3  # one value-iteration sweep is far from V*
     full = solve_mpi(pr)
-    assert full.converged and full.message == "span stopping rule met"
+    assert full.success and full.message == "span stopping rule met"
     assert full.tolerance == 1e-10
 
 
@@ -365,7 +365,7 @@ def test_mpi_independent_of_sweeps(m):
     pr = SchedulingProblem(paper_chain(12, 4), beta=0.8, gamma=0.9, t_max=6)
     ref = policy_iteration(pr)
     res = solve_mpi(pr, m=m)
-    assert res.converged
+    assert res.success
     np.testing.assert_allclose(res.values, ref.values, rtol=0, atol=1e-9)
     np.testing.assert_array_equal(res.sigma, ref.sigma)
 
@@ -373,7 +373,7 @@ def test_mpi_independent_of_sweeps(m):
 def test_gamma_zero_is_myopic():
     P = random_ergodic(4, seed=11)
     beta, T = 0.35, 4
-    pr = SchedulingProblem(MarkovSource(P), beta, 0.0, T)
+    pr = SchedulingProblem(MarkovSource(P), beta=beta, gamma=0.0, t_max=T)
     res = solve_mpi(pr)
     m = own_map_reward(P, T)
     expected = np.maximum(m, 1 - beta)
@@ -456,13 +456,13 @@ def test_policy_metrics_match_monte_carlo(case, seed):
     if case == "paper-mpi":
         src = paper_chain(12, 2)
         beta, T = 0.9, 6
-        pr = SchedulingProblem(src, beta, 0.95, T)
+        pr = SchedulingProblem(src, beta=beta, gamma=0.95, t_max=T)
         pol = solve_mpi(pr).policy
         assert not pol.is_periodic
     else:
         n, T, beta = 4, 4, 0.7
         src = MarkovSource(random_ergodic(n, seed=rng, density=1.0))
-        pr = SchedulingProblem(src, beta, 0.9, T)
+        pr = SchedulingProblem(src, beta=beta, gamma=0.9, t_max=T)
         if case == "periodic":
             pol = TimingPolicy.periodic(3, n, T)
         else:
@@ -483,7 +483,7 @@ def test_policy_metrics_match_monte_carlo(case, seed):
 def test_policy_metrics_epoch_and_tau_law():
     rng = np.random.default_rng(21)
     P = random_ergodic(5, seed=rng, density=1.0)
-    pr = SchedulingProblem(MarkovSource(P), 0.6, 0.9, 4)
+    pr = SchedulingProblem(MarkovSource(P), beta=0.6, gamma=0.9, t_max=4)
     sigma = np.array([1, 2, 2, 4, 3])
     met = policy_metrics(pr, TimingPolicy(sigma, 4))
     pw = own_powers(P, 4)
@@ -546,9 +546,9 @@ def periodic_closed_forms(src: MarkovSource, beta: float, gamma: float, T: int):
 def grid_case(theta: int, beta: float, reading: str):
     src = grid_source(theta, reading)
     np.testing.assert_allclose(src.mu0, src.stationary, rtol=0, atol=0)
-    pr = SchedulingProblem(src, beta, t_max=GRID_T)
+    pr = SchedulingProblem(src, beta=beta, t_max=GRID_T)
     res = solve_mpi(pr)
-    assert res.converged
+    assert res.success
     met = policy_metrics(pr, res.policy)
     pp_avg, pp_disc = periodic_closed_forms(src, beta, pr.gamma, GRID_T)
     return pr, res, met, pp_avg, pp_disc
@@ -621,18 +621,18 @@ def test_epoch_and_step_partial_evaluation_agree(seed):
     rng = np.random.default_rng([77, seed])
     S, T = int(rng.integers(2, 6)), int(rng.integers(2, 6))
     src = MarkovSource(random_ergodic(S, rng))
-    prob = SchedulingProblem(src, float(rng.uniform(0, 2)), float(rng.uniform(0.5, 0.97)), T)
+    prob = SchedulingProblem(src, beta=float(rng.uniform(0, 2)), gamma=float(rng.uniform(0.5, 0.97)), t_max=T)
     a = solve_mpi(prob, evaluation="epoch")
     b = solve_mpi(prob, evaluation="step")
     exact = policy_iteration(prob).values
     for r in (a, b):
-        assert r.converged
+        assert r.success
         np.testing.assert_allclose(r.values, exact, rtol=0, atol=1e-8)
     np.testing.assert_allclose(prob.evaluate(a.pull), prob.evaluate(b.pull), rtol=0, atol=1e-8)
 
 
 def test_solve_mpi_rejects_unknown_evaluation():
-    prob = SchedulingProblem(MarkovSource([[0.5, 0.5], [0.5, 0.5]]), 0.5, 0.9, 2)
+    prob = SchedulingProblem(MarkovSource([[0.5, 0.5], [0.5, 0.5]]), beta=0.5, gamma=0.9, t_max=2)
     with pytest.raises(ValueError, match="evaluation"):
         solve_mpi(prob, evaluation="sideways")
 
@@ -645,9 +645,9 @@ def test_mpi_converges_when_tol_is_below_float_resolution(gamma, beta):
     # return the exact policy-iteration optimum.
     from goeformal.scheduling import SPAN_FLOOR_ULPS
 
-    prob = SchedulingProblem(paper_chain(30, 32, theta_reading="inverse"), beta, gamma)
+    prob = SchedulingProblem(paper_chain(30, 32, theta_reading="inverse"), beta=beta, gamma=gamma)
     res = solve_mpi(prob)
-    assert res.converged, res.message
+    assert res.success, res.message
     assert res.tolerance > DEFAULT_TOL and "float64 floor" in res.message
     scale = float(np.abs(res.values).max())
     floor = SPAN_FLOOR_ULPS * np.finfo(float).eps * scale * 1.5 * gamma / (1 - gamma)
@@ -657,8 +657,8 @@ def test_mpi_converges_when_tol_is_below_float_resolution(gamma, beta):
 
 
 def test_optimal_timing_refuses_an_unconverged_mpi():
-    prob = SchedulingProblem(paper_chain(30, 32, theta_reading="inverse"), 1.0, 0.99)
-    assert not solve_mpi(prob, max_iter=2).converged
+    prob = SchedulingProblem(paper_chain(30, 32, theta_reading="inverse"), beta=1.0, gamma=0.99)
+    assert not solve_mpi(prob, max_iter=2).success
     with pytest.raises(RuntimeError, match=r"did not converge: max_iter=2 reached"):
         optimal_timing(prob, max_iter=2)
     assert np.array_equal(optimal_timing(prob).sigma, policy_iteration(prob).sigma)

@@ -12,7 +12,8 @@ import numpy as np
 
 from goeformal.chains import MarkovSource, random_ergodic
 from goeformal.countermeasures import ADE, ade_chooser
-from goeformal.game import TimingGame, benchmark
+from goeformal.game import TimingGame
+from goeformal.studies.game import benchmark
 from goeformal.scheduling import SchedulingProblem, best_periodic, solve_mpi
 
 
@@ -27,9 +28,9 @@ def main(n_games: int = 60) -> None:
         lo = float(rng.choice([0.0, 0.2, 0.4]))
         hi = lo + float(rng.choice([0.0, 0.2, 0.4]))
         eve = str(rng.choice(["naive", "aware"]))
-        prob = SchedulingProblem(src, beta, t_max=T)
-        ade = ADE(solve_mpi(prob).policy, int(best_periodic(prob)[0].sigma[0]), lo, hi, D, eve)
-        game = TimingGame(src, N, D, beta, eps, T)
+        prob = SchedulingProblem(src, beta=beta, t_max=T)
+        ade = ADE(solve_mpi(prob).policy, period=int(best_periodic(prob)[0].sigma[0]), l_min=lo, l_max=hi, D=D, eve=eve)
+        game = TimingGame(src, horizon=N, D=D, beta=beta, epsilon=eps, t_max=T)
         for payoff in ("accuracy", "entropy"):
             b = benchmark(game, chooser=ade_chooser(src, ade), payoff=payoff)
             rows.append({"game": i, "payoff": payoff, "beta": beta, "epsilon": eps,

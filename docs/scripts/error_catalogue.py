@@ -24,7 +24,7 @@ import numpy as np
 import goeformal.chains as ch
 import goeformal.countermeasures as cm
 import goeformal.eavesdropping as ev
-import goeformal.experiments as ex
+import goeformal.studies.episodes as ex
 import goeformal.game as gm
 import goeformal.scheduling as sch
 
@@ -42,13 +42,13 @@ class Row:
 def _rows() -> list[Row]:
     P2 = np.array([[0.9, 0.1], [0.2, 0.8]])
     src = ch.MarkovSource(P2)
-    prob = sch.SchedulingProblem(src, 1.0, 0.9, 3)
+    prob = sch.SchedulingProblem(src, beta=1.0, gamma=0.9, t_max=3)
     pol = sch.TimingPolicy([1, 3], 3)
     model = ev.EveModel(src, pol)
     rng = np.random.default_rng(0)
     game = gm.TimingGame(src, horizon=3, D=1, beta=0.5, epsilon=0.5, t_max=2)
     tables = gm.game_tables(game)
-    ade = cm.ADE(pol, 2)
+    ade = cm.ADE(pol, period=2)
     return [
         # chains
         Row("MarkovSource(P)", "P", "rows summing to 1.1",
@@ -75,12 +75,12 @@ def _rows() -> list[Row]:
         Row("sample_path(source, n_steps, rng)", "rng", "the integer 0 (not a Generator)",
             lambda: ch.sample_path(src, 5, 0)),  # type: ignore[arg-type]
         # scheduling
-        Row("SchedulingProblem(beta)", "beta", "-0.1", lambda: sch.SchedulingProblem(src, -0.1)),
-        Row("SchedulingProblem(beta)", "beta", "NaN", lambda: sch.SchedulingProblem(src, NAN)),
+        Row("SchedulingProblem(beta)", "beta", "-0.1", lambda: sch.SchedulingProblem(src, beta=-0.1)),
+        Row("SchedulingProblem(beta)", "beta", "NaN", lambda: sch.SchedulingProblem(src, beta=NAN)),
         Row("SchedulingProblem(gamma)", "gamma", "1.0 (must be < 1)",
-            lambda: sch.SchedulingProblem(src, 1.0, 1.0)),
+            lambda: sch.SchedulingProblem(src, beta=1.0, gamma=1.0)),
         Row("SchedulingProblem(t_max)", "t_max", "0",
-            lambda: sch.SchedulingProblem(src, 1.0, 0.9, 0)),
+            lambda: sch.SchedulingProblem(src, beta=1.0, gamma=0.9, t_max=0)),
         Row("TimingPolicy(sigma, t_max)", "sigma", "[0, 2] (σ starts at 1)",
             lambda: sch.TimingPolicy([0, 2], 3)),
         Row("TimingPolicy(sigma, t_max)", "sigma", "[1, 4] with t_max = 3",
@@ -111,10 +111,10 @@ def _rows() -> list[Row]:
         Row("leakage_distribution(model, n, D)", "n", "-1",
             lambda: ev.leakage_distribution(model, -1, 1)),
         # countermeasures
-        Row("ADE(l_min, l_max)", "l_min", "0.7 > l_max = 0.6", lambda: cm.ADE(pol, 2, 0.7, 0.6)),
-        Row("ADE(period)", "period", "4 > t_max = 3", lambda: cm.ADE(pol, 4)),
+        Row("ADE(l_min, l_max)", "l_min", "0.7 > l_max = 0.6", lambda: cm.ADE(pol, period=2, l_min=0.7, l_max=0.6)),
+        Row("ADE(period)", "period", "4 > t_max = 3", lambda: cm.ADE(pol, period=4)),
         Row("ADE(eve)", "eve", "'omniscient'",
-            lambda: cm.ADE(pol, 2, eve="omniscient")),  # type: ignore[arg-type]
+            lambda: cm.ADE(pol, period=2, eve="omniscient")),  # type: ignore[arg-type]
         Row("ade_rule(xi, ...)", "xi", "2 (a mode is 0 or 1)",
             lambda: cm.ade_rule(2, 0.5, 0.1, 0.4, 0.6)),
         Row("make_eve_tracker(source, bob, D)", "D", "-2",
@@ -127,9 +127,9 @@ def _rows() -> list[Row]:
         Row("Setting(l_min, l_max)", "l_min", "0.9 > l_max = 0.6",
             lambda: ex.Setting(l_min=0.9)),
         Row("run_episodes(jobs)", "jobs", "0",
-            lambda: ex.run_episodes([ex.Config(ex.Setting(), "pp", 10)], 1, 0, jobs=0)),
+            lambda: ex.run_episodes([ex.Config(ex.Setting(), policy="pp", n_steps=10)], 1, 0, jobs=0)),
         Row("run_episodes(backend)", "backend", "'spark'",
-            lambda: ex.run_episodes([ex.Config(ex.Setting(), "pp", 10)], 1, 0,
+            lambda: ex.run_episodes([ex.Config(ex.Setting(), policy="pp", n_steps=10)], 1, 0,
                                     backend="spark")),  # type: ignore[arg-type]
         # game
         Row("TimingGame(epsilon)", "epsilon", "-1",

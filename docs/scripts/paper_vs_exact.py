@@ -1,4 +1,4 @@
-"""How far is the paper's smoother (method="paper") from the exact one?
+"""How far is the paper's smoother (smoother="paper") from the exact one?
 
 Regenerates the numbers of docs/errata.md, subsection "How far apart the paper and exact
 smoothers are (measured)" (the paper smoother of items 3 and 4; it follows item 4):
@@ -72,7 +72,7 @@ def part_a(n_cases: int, seed: int) -> None:
     cases_differ = 0
     for i in range(n_cases):
         model, y = tiny_case(seed, i)
-        ex_t, pa_t = EveTracker(model, D), EveTracker(model, D, method="paper")
+        ex_t, pa_t = EveTracker(model, D), EveTracker(model, D, smoother="paper")
         H = model.mu_entropy
         differ = False
         for m in range(y.size):
@@ -128,7 +128,7 @@ def part_b(seeds: list[int], n_steps: int) -> None:
     for sd in seeds:
         path = sample_path(src, n_steps, np.random.default_rng(sd))
         y = pull_pattern(path, pol)
-        ex_t, pa_t = EveTracker(model, D), EveTracker(model, D, method="paper")
+        ex_t, pa_t = EveTracker(model, D), EveTracker(model, D, smoother="paper")
         tvs, dls, le, lp = [], [], [], []
         g_ex = np.full(n_steps, -1)
         g_pa = np.full(n_steps, -1)

@@ -11,11 +11,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from goeformal.experiments import Config, Setting, figure2_table, run_episodes
+from goeformal.studies.episodes import Config, Setting, figure2_table, run_episodes
 
 
 def fig7_point(st: Setting, n_ep: int = 10, n_steps: int = 200, seed: int = 0) -> dict:
-    cfgs = [Config(st, k, n_steps) for k in ("pp", "mpi", "ade")]
+    cfgs = [Config(st, policy=k, n_steps=n_steps) for k in ("pp", "mpi", "ade")]
     res = run_episodes(cfgs, n_ep, seed, jobs=2)
     out = {}
     for cfg, eps in zip(cfgs, res, strict=True):
@@ -51,7 +51,7 @@ def main() -> None:
         "fig7_D5": {
             "inverse_naive_exact": fig7_point(base),
             "inverse_aware_exact": fig7_point(replace(base, eve="aware")),
-            "inverse_naive_paper": fig7_point(replace(base, method="paper")),
+            "inverse_naive_paper": fig7_point(replace(base, smoother="paper")),
             "printed_naive_exact": fig7_point(replace(base, theta_reading="printed")),
             "inverse_naive_exact_gamma0.9": fig7_point(replace(base, gamma=0.9)),
         },

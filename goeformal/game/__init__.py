@@ -3,10 +3,11 @@
 * :mod:`~goeformal.game.model` — the game, its exact payoff tables, best responses;
 * :mod:`~goeformal.game.lp` — Dantzig's explicit LP, the compact LP, certificates;
 * :mod:`~goeformal.game.entropy` — the log-score (entropy) game, an exponential-cone program;
-* :mod:`~goeformal.game.history` — exact evaluation of history-dependent Bob strategies;
-* :mod:`~goeformal.game.study` — benchmarks against the value and the scaling study.
+* :mod:`~goeformal.game.history` — exact evaluation of history-dependent Bob strategies.
 
-Definitions in ``docs/game.md``; the compact LP's proof in ``proofs/compact_lp.md``.
+Benchmarks against the value and the scaling study are experiments, in
+:mod:`goeformal.studies.game`. Definitions in ``docs/game.md``; the compact LP's proof in
+``proofs/compact_lp.md``.
 """
 
 from goeformal.game.entropy import *  # noqa: F403
@@ -17,7 +18,5 @@ from goeformal.game.lp import *  # noqa: F403
 from goeformal.game.lp import __all__ as _lp_all
 from goeformal.game.model import *  # noqa: F403
 from goeformal.game.model import __all__ as _model_all
-from goeformal.game.study import *  # noqa: F403
-from goeformal.game.study import __all__ as _study_all
 
-__all__ = [*_model_all, *_lp_all, *_entropy_all, *_history_all, *_study_all]
+__all__ = [*_model_all, *_lp_all, *_entropy_all, *_history_all]

@@ -32,7 +32,10 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import check_real
+from goeformal._results import SolverResult
+from goeformal._validation import check_real, check_type
+from goeformal.chains import conditional_entropy_bits
+from goeformal.errors import InvalidArgument
 from goeformal.game.lp import (
     Certificate,
     _check_solver,
@@ -57,7 +60,7 @@ __all__ = [
     "solve_entropy_game",
 ]
 
-_LN2 = math.log(2.0)
+_LN2 = math.log(2.0)  # rel_entr is in nats; the game's payoffs are in bits
 
 #: Default certificate tolerance of the entropy game: the interior-point solution is
 #: accurate to ~1e-7 (see ``_SOLVER_OPTIONS``), and the gap is first-order in that error.
@@ -84,19 +87,11 @@ _SOLVER_OPTIONS: dict[str, dict[str, float]] = {
 }
 
 
-def _xlog2x(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    out = np.zeros_like(v)
-    pos = v > 0
-    out[pos] = v[pos] * np.log2(v[pos])
-    return out
-
-
 def conditional_entropy(tables: GameTables, x: ArrayLike) -> NDArray[np.float64]:
     """``H_x(s(t) | y(0..L_t))`` in bits for every ``t``, shape ``(N,)``."""
     xx = _as_mixture(tables, x)
     J = np.einsum("b,bks->ks", xx, tables.flat_joint)
-    m = J.sum(axis=1)
-    h = -_xlog2x(J).sum(axis=1) + _xlog2x(m)
+    h = conditional_entropy_bits(J)
     return np.array([blk.sum() for blk in tables.split(h)])
 
 
@@ -122,7 +117,7 @@ def entropy_payoff_against(tables: GameTables, q: ArrayLike) -> NDArray[np.float
     positive probability under ``σ``)."""
     q = np.asarray(q, dtype=float)
     if q.shape != (tables.n_observations, tables.n_states):
-        raise ValueError(
+        raise InvalidArgument("q",
             f"q must have shape ({tables.n_observations}, {tables.n_states}), got {q.shape}"
         )
     W = tables.flat_joint
@@ -134,7 +129,7 @@ def entropy_payoff_against(tables: GameTables, q: ArrayLike) -> NDArray[np.float
 
 
 @dataclass(frozen=True, eq=False)
-class EntropyEquilibrium:
+class EntropyEquilibrium(SolverResult):
     """Certified solution of the entropy game.
 
     ``eve_strategy[i]`` is Eve's forecast at observation ``tables.observations[i]`` (her
@@ -149,6 +144,20 @@ class EntropyEquilibrium:
     solver: str
     status: str
     method: str = "entropy"
+
+    @property
+    def success(self) -> bool:  # type: ignore[override]
+        """The certificate passed (lower and upper bound within tolerance)."""
+        return self.certificate.passed
+
+    @property
+    def message(self) -> str:  # type: ignore[override]
+        c = self.certificate
+        verdict = "certified" if c.passed else "NOT certified"
+        return (
+            f"{verdict}: bounds [{c.bob_guarantee:.9g}, {c.eve_guarantee:.9g}], gap "
+            f"{c.max_deviation_gain:.1e}, tolerance {c.tolerance:.0e} (solver status {self.status})"
+        )
 
     def bob_support(self, atol: float = ENTROPY_SUPPORT_ATOL) -> dict[str, float]:
         return mixture_support(self.tables, self.bob_strategy, atol)
@@ -179,11 +188,10 @@ def solve_entropy_game(
     """
     _check_solver(solver, _ENTROPY_SOLVERS)
     tol = check_real(tol, "tol", low=0.0)
-    if not isinstance(game, TimingGame):
-        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
+    check_type(game, "game", TimingGame)
     tab = game_tables(game) if tables is None else _check_tables(tables)
     if tab.game is not game:
-        raise ValueError("tables were computed for a different game")
+        raise InvalidArgument("tables", "tables were computed for a different game")
     B, K, S = tab.flat_joint.shape
     eps = game.epsilon
     C = tab.flat_joint.transpose(1, 2, 0).reshape(K * S, B)

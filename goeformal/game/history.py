@@ -25,7 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import check_int
+from goeformal._results import Result
+from goeformal._validation import check_int, check_type
+from goeformal.chains import conditional_entropy_bits
+from goeformal.errors import InvalidArgument
 from goeformal.game.model import Pattern, TimingGame
 from goeformal.scheduling import TimingPolicy
 
@@ -56,7 +59,7 @@ def stationary_chooser(sigma: ArrayLike | TimingPolicy) -> Chooser:
 
 
 @dataclass(frozen=True, eq=False)
-class HistoryEvaluation:
+class HistoryEvaluation(Result):
     """Exact figures of a history-dependent strategy against Eve's best response.
 
     Attributes
@@ -87,7 +90,7 @@ class HistoryEvaluation:
 def _call(chooser: Chooser, times: tuple[int, ...], states: tuple[int, ...], T: int) -> int:
     tau = chooser(times, states)
     if isinstance(tau, bool) or not isinstance(tau, int | np.integer) or not 1 <= tau <= T:
-        raise ValueError(
+        raise InvalidArgument("chooser",
             f"chooser must return an interval in 1..t_max={T}; got {tau!r} after pulls "
             f"{times} with states {states}"
         )
@@ -111,15 +114,15 @@ def evaluate_history_dependent(
     Examples
     --------
     >>> from goeformal.chains import MarkovSource
-    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), 4, 1, 0.5, 1.0, 2)
+    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), horizon=4, D=1, beta=0.5,
+    ...                epsilon=1.0, t_max=2)
     >>> ev = evaluate_history_dependent(g, lambda times, states: 1 + (len(times) % 2))
     >>> ev.n_histories, round(ev.reward, 6)
     (8, 2.366667)
     """
-    if not isinstance(game, TimingGame):
-        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
+    check_type(game, "game", TimingGame)
     if not callable(chooser):
-        raise ValueError(f"chooser must be callable, got {type(chooser).__name__}")
+        raise InvalidArgument("chooser", f"chooser must be callable, got {type(chooser).__name__}")
     max_histories = check_int(max_histories, "max_histories", low=1)
     N, T, S = game.horizon, game.t_max, game.n_states
     prob = game.scheduling_problem
@@ -147,7 +150,7 @@ def evaluate_history_dependent(
             continue
         leaves += 1
         if leaves > max_histories:
-            raise ValueError(
+            raise InvalidArgument("max_histories",
                 f"more than max_histories={max_histories} received-state histories; "
                 "lower horizon or n_states, or raise max_histories"
             )
@@ -179,12 +182,7 @@ def evaluate_history_dependent(
         for d, pats in zip(acc, patterns, strict=True)
     )
     eve = float(sum(J.max(axis=1).sum() for J in joint))
-    H = 0.0
-    for J in joint:
-        m = J.sum(axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            H += float(-np.where(J > 0, J * np.log2(np.where(J > 0, J, 1.0)), 0.0).sum())
-            H += float(np.where(m > 0, m * np.log2(np.where(m > 0, m, 1.0)), 0.0).sum())
+    H = float(sum(conditional_entropy_bits(J).sum() for J in joint))
     eps = game.epsilon
     return HistoryEvaluation(
         reward, eve, reward - eps * eve, reward + eps * H, leaves, patterns, joint

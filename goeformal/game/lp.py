@@ -31,7 +31,9 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import check_int, check_real
+from goeformal._results import Result, SolverResult
+from goeformal._validation import check_choice, check_int, check_real, check_type
+from goeformal.errors import InvalidArgument
 from goeformal.game._quiet import quiet_stdout
 from goeformal.game.model import (
     GameTables,
@@ -78,16 +80,12 @@ Form = Literal["dantzig", "paper-equality"]
 
 
 def _check_tables(tables: object) -> GameTables:
-    if not isinstance(tables, GameTables):
-        raise ValueError(f"tables must be a GameTables (see game_tables), got "
-                         f"{type(tables).__name__}")
-    return tables
+    check_type(tables, "tables", GameTables)
+    return tables  # type: ignore[return-value]
 
 
 def _check_solver(solver: str, allowed: tuple[str, ...] = _LP_SOLVERS) -> str:
-    if solver not in allowed:
-        raise ValueError(f"solver must be one of {allowed}, got {solver!r}")
-    return solver
+    return check_choice(solver, "solver", allowed)
 
 
 def _solve(problem: cp.Problem, solver: str, **options: float) -> str:
@@ -107,8 +105,8 @@ def _solve(problem: cp.Problem, solver: str, **options: float) -> str:
 # --------------------------------------------------------------------------- certificate
 
 
-@dataclass(frozen=True)
-class Certificate:
+@dataclass(frozen=True, eq=False)
+class Certificate(Result):
     """Evidence that a pair of strategies is an equilibrium.
 
     Attributes
@@ -185,7 +183,7 @@ def certify(
 
 
 @dataclass(frozen=True, eq=False)
-class Equilibrium:
+class Equilibrium(SolverResult):
     """A certified equilibrium of a :class:`~goeformal.game.TimingGame`.
 
     Attributes
@@ -220,13 +218,27 @@ class Equilibrium:
     status: str
     eve_mixture: dict[int, float] | None = field(default=None)
 
+    @property
+    def success(self) -> bool:  # type: ignore[override]
+        """The certificate passed (duality gap and every deviation gain within tolerance)."""
+        return self.certificate.passed
+
+    @property
+    def message(self) -> str:  # type: ignore[override]
+        c = self.certificate
+        verdict = "certified" if c.passed else "NOT certified"
+        return (
+            f"{verdict}: duality gap {c.duality_gap:.1e}, largest deviation gain "
+            f"{c.max_deviation_gain:.1e}, tolerance {c.tolerance:.0e} (solver status {self.status})"
+        )
+
     def bob_support(self, atol: float = SUPPORT_ATOL) -> dict[str, float]:
         """``{"1,2,1": probability}`` over the policies played with probability ``> atol``."""
         return mixture_support(self.tables, self.bob_strategy, atol)
 
 
 @dataclass(frozen=True, eq=False)
-class MatrixGameSolution:
+class MatrixGameSolution(SolverResult):
     """Solution of a matrix game by :func:`solve_matrix_game` (row player maximises).
 
     ``value``, ``primal``, ``dual`` and the strategies are ``None`` (never NaN) when the LP
@@ -244,6 +256,14 @@ class MatrixGameSolution:
     form: str
     solver: str
     shift: float
+
+    @property
+    def success(self) -> bool:  # type: ignore[override]
+        return self.value is not None
+
+    @property
+    def message(self) -> str:  # type: ignore[override]
+        return f"{self.form} LP: {self.status} ({self.solver})"
 
 
 def solve_matrix_game(
@@ -273,13 +293,12 @@ def solve_matrix_game(
     (0.0, [0.5, 0.5])
     """
     _check_solver(solver)
-    if form not in ("dantzig", "paper-equality"):
-        raise ValueError(f"form must be 'dantzig' or 'paper-equality', got {form!r}")
+    check_choice(form, "form", ("dantzig", "paper-equality"))
     A = np.asarray(M, dtype=float)
     if A.ndim != 2 or A.size == 0:
-        raise ValueError(f"M must be a non-empty 2-D matrix, got shape {A.shape}")
+        raise InvalidArgument("M", f"M must be a non-empty 2-D matrix, got shape {A.shape}")
     if not np.all(np.isfinite(A)):
-        raise ValueError("M must be finite (found NaN or inf)")
+        raise InvalidArgument("M", "M must be finite (found NaN or inf)")
     c = float(A.min()) - 1.0
     Ap = A - c
     x = cp.Variable(A.shape[0], nonneg=True)
@@ -354,7 +373,7 @@ def payoff_matrix(tables: GameTables, *, max_entries: int = DEFAULT_MAX_ENTRIES)
     max_entries = check_int(max_entries, "max_entries", low=1)
     rows, cols = payoff_matrix_shape(tables)
     if rows * cols > max_entries:
-        raise ValueError(
+        raise InvalidArgument("max_entries",
             f"the explicit payoff matrix has {rows} x {tables.n_states}^"
             f"{tables.n_observations} = {rows * cols} entries > max_entries={max_entries}; "
             "lower horizon, D, n_states or t_max, raise max_entries, or use "
@@ -471,20 +490,19 @@ def solve_equilibrium(
     Examples
     --------
     >>> from goeformal.chains import MarkovSource
-    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), 3, 0, 0.5, 1.0, 2)
+    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), horizon=3, D=0, beta=0.5,
+    ...                epsilon=1.0, t_max=2)
     >>> a = solve_equilibrium(g, method="explicit")
     >>> b = solve_equilibrium(g, method="compact")
     >>> abs(a.value - b.value) < 1e-7, a.certificate.passed, b.certificate.passed
     (True, True, True)
     """
-    if method not in ("compact", "explicit"):
-        raise ValueError(f"method must be 'compact' or 'explicit', got {method!r}")
+    check_choice(method, "method", ("compact", "explicit"))
     _check_solver(solver)
-    if not isinstance(game, TimingGame):
-        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
+    check_type(game, "game", TimingGame)
     tab = game_tables(game) if tables is None else _check_tables(tables)
     if tab.game is not game:
-        raise ValueError("tables were computed for a different game")
+        raise InvalidArgument("tables", "tables were computed for a different game")
     if method == "explicit":
         return solve_explicit(tab, solver=solver, tol=tol, max_entries=max_entries)
     return solve_compact(tab, solver=solver, tol=tol)

@@ -25,14 +25,16 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import KW_ONLY, dataclass
 from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import _as_float_array, as_int_array, check_int, check_real
+from goeformal._validation import _as_float_array, as_int_array, check_int, check_real, check_type
 from goeformal.chains import MarkovSource
+from goeformal.eavesdropping import per_step_emission, per_step_start, per_step_transitions
+from goeformal.errors import InvalidArgument
 from goeformal.scheduling import SchedulingProblem, TimingPolicy
 
 __all__ = [
@@ -103,6 +105,8 @@ def mixture_support(tables: GameTables, x: ArrayLike, atol: float) -> dict[str, 
 class TimingGame:
     """The finite zero-sum game of Sec. III-B (finite-horizon version, ``docs/game.md``).
 
+    Every parameter after ``source`` is keyword-only.
+
     Parameters
     ----------
     source : MarkovSource
@@ -135,6 +139,7 @@ class TimingGame:
     """
 
     source: MarkovSource
+    _: KW_ONLY
     horizon: int
     D: int
     beta: float
@@ -142,8 +147,7 @@ class TimingGame:
     t_max: int
 
     def __post_init__(self) -> None:
-        if not isinstance(self.source, MarkovSource):
-            raise ValueError(f"source must be a MarkovSource, got {type(self.source).__name__}")
+        check_type(self.source, "source", MarkovSource)
         object.__setattr__(self, "horizon", check_int(self.horizon, "horizon", low=1))
         object.__setattr__(self, "D", check_int(self.D, "D", low=0))
         object.__setattr__(self, "beta", check_real(self.beta, "beta", low=0.0))
@@ -151,7 +155,7 @@ class TimingGame:
         object.__setattr__(self, "t_max", check_int(self.t_max, "t_max", low=1))
         scale = self.horizon * (1.0 + self.beta + self.epsilon)
         if scale > MAX_PAYOFF_SCALE:
-            raise ValueError(
+            raise InvalidArgument("beta",
                 f"beta and epsilon too large: payoffs of order horizon * (1 + beta + epsilon) "
                 f"= {scale:.3g} > MAX_PAYOFF_SCALE={MAX_PAYOFF_SCALE:g} cannot be certified in "
                 "float64; lower beta, epsilon or horizon"
@@ -173,7 +177,7 @@ class TimingGame:
     @cached_property
     def scheduling_problem(self) -> SchedulingProblem:
         """Bob's MDP with the same ``β`` and ``T_max`` (its ``map_reward`` and ``powers``)."""
-        return SchedulingProblem(self.source, self.beta, t_max=self.t_max)
+        return SchedulingProblem(self.source, beta=self.beta, t_max=self.t_max)
 
     def policies(self, *, max_policies: int = DEFAULT_MAX_POLICIES) -> NDArray[np.int64]:
         """All ``σ ∈ {1..T_max}^S`` in lexicographic order, shape ``(T_max^S, S)``.
@@ -185,7 +189,7 @@ class TimingGame:
         """
         max_policies = check_int(max_policies, "max_policies", low=1)
         if self.n_policies > max_policies:
-            raise ValueError(
+            raise InvalidArgument("max_policies",
                 f"Bob has t_max^n_states = {self.t_max}^{self.n_states} = {self.n_policies} "
                 f"policies > max_policies={max_policies}; lower t_max or n_states, or raise "
                 "max_policies"
@@ -266,36 +270,20 @@ def _as_policies(game: TimingGame, policies: ArrayLike | None, max_policies: int
     try:
         rows = [p.sigma if isinstance(p, TimingPolicy) else p for p in policies]  # type: ignore[union-attr]
     except TypeError:
-        raise ValueError(
+        raise InvalidArgument("policies",
             f"policies must be a sequence of policies, got {type(policies).__name__}"
         ) from None
     arr = as_int_array(rows, "policies", ndim=2) if rows else np.empty((0,), np.int64)
     if arr.ndim != 2 or arr.shape[1] != game.n_states or arr.shape[0] == 0:
-        raise ValueError(
+        raise InvalidArgument("policies",
             f"policies must be a non-empty (k, {game.n_states}) array of intervals, "
             f"got shape {arr.shape}"
         )
     if arr.min() < 1 or arr.max() > game.t_max:
-        raise ValueError(f"policies: intervals must lie in 1..t_max={game.t_max}")
+        raise InvalidArgument("policies", f"policies: intervals must lie in 1..t_max={game.t_max}")
     if arr.shape[0] > max_policies:
-        raise ValueError(f"{arr.shape[0]} policies > max_policies={max_policies}")
+        raise InvalidArgument("policies", f"{arr.shape[0]} policies > max_policies={max_policies}")
     return arr
-
-
-def _transitions(P: NDArray[np.float64], pols: NDArray[np.int64], T: int) -> NDArray:
-    """Per-step HMM transition of every policy, ``(B, S T, S T)``; ``z = x T + c`` as in
-    :func:`goeformal.eavesdropping.per_step_hmm` (``c`` = steps to the next pull)."""
-    B, S = pols.shape
-    A = np.zeros((B, S * T, S * T))
-    bidx = np.arange(B)
-    for x in range(S):
-        for y in range(S):
-            if P[x, y] == 0:
-                continue
-            A[bidx, x * T, y * T + pols[:, x] - 1] = P[x, y]
-            for c in range(1, T):
-                A[:, x * T + c, y * T + c - 1] = P[x, y]
-    return A
 
 
 def _rewards(game: TimingGame, pols: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -363,8 +351,7 @@ def game_tables(
     >>> tab.reward.round(4).tolist(), tab.flat_joint.shape
     ([1.5, 1.565, 1.83, 1.85], (4, 6, 2))
     """
-    if not isinstance(game, TimingGame):
-        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
+    check_type(game, "game", TimingGame)
     max_policies = check_int(max_policies, "max_policies", low=1)
     max_observations = check_int(max_observations, "max_observations", low=1)
     max_table_entries = check_int(max_table_entries, "max_table_entries", low=1)
@@ -374,21 +361,20 @@ def game_tables(
 
     def check_size(what: str, size: int) -> None:
         if size > max_table_entries:
-            raise ValueError(
+            raise InvalidArgument("max_table_entries",
                 f"the exact tables need an array of {what} = {size} floats > "
                 f"max_table_entries={max_table_entries}; lower horizon, D, n_states or t_max, "
                 "or raise max_table_entries"
             )
 
     check_size(f"B x (|S| T_max)^2 = {B} x {Z}^2", B * Z * Z)
-    A = _transitions(np.asarray(game.source.P), pols, T)
-    is_pull = (np.arange(Z) % T) == 0
-    emit = np.stack([~is_pull, is_pull]).astype(float)  # emit[y, z]
+    A = per_step_transitions(np.asarray(game.source.P), pols, T)  # (B, Z, Z)
+    emit = per_step_emission(S, T).T  # emit[y, z]
     state_of = np.arange(Z) // T
     onehot = (state_of[None, :] == np.arange(S)[:, None]).astype(float)  # (S, Z)
 
     alpha = np.zeros((1, B, Z))
-    alpha[0][:, is_pull] = np.asarray(game.source.mu0)[None, :]
+    alpha[0] = per_step_start(np.asarray(game.source.mu0), T)[None, :]
     levels: list[list[Pattern]] = [[(0,)]]
     alphas = [alpha]
     keeps: list[NDArray[np.bool_]] = []  # keep mask of the 2K children (y = 0, 1 per parent)
@@ -407,7 +393,7 @@ def game_tables(
         check_size(f"K x B x |S| x |S| T_max = {K} x {B} x {S} x {Z} (step {m})", K * B * S * Z)
         total += len(levels[-1])
         if total > max_observations:
-            raise ValueError(
+            raise InvalidArgument("max_observations",
                 f"Eve has more than max_observations={max_observations} patterns up to step "
                 f"{m}; lower horizon or D, or raise max_observations"
             )
@@ -423,7 +409,7 @@ def game_tables(
         joint.append(np.ascontiguousarray(Bt.sum(axis=3).transpose(1, 0, 2)))
         n_obs += len(levels[L])
     if n_obs > max_observations:
-        raise ValueError(
+        raise InvalidArgument("max_observations",
             f"Eve has sum_t K_t = {n_obs} information sets > max_observations="
             f"{max_observations}; lower horizon or D, or raise max_observations"
         )
@@ -449,12 +435,12 @@ MIXTURE_SUM_ATOL = 1e-6
 
 def _as_mixture(tables: GameTables, x: ArrayLike) -> NDArray[np.float64]:
     if not isinstance(tables, GameTables):
-        raise ValueError(f"tables must be a GameTables, got {type(tables).__name__}")
+        raise InvalidArgument("tables", f"tables must be a GameTables, got {type(tables).__name__}")
     x = _as_float_array(x, "x")
     if x.shape != (tables.n_policies,):
-        raise ValueError(f"x must have shape ({tables.n_policies},), got {x.shape}")
+        raise InvalidArgument("x", f"x must have shape ({tables.n_policies},), got {x.shape}")
     if np.any(x < -MIXTURE_NEG_ATOL) or abs(x.sum() - 1.0) > MIXTURE_SUM_ATOL:
-        raise ValueError("x must be a probability vector over Bob's policies")
+        raise InvalidArgument("x", "x must be a probability vector over Bob's policies")
     x = np.clip(x, 0.0, None)
     return x / x.sum()
 
@@ -491,7 +477,7 @@ def payoff_against(tables: GameTables, q: ArrayLike) -> NDArray[np.float64]:
     if q.ndim == 1:
         q = np.eye(tables.n_states)[q.astype(np.int64)]
     if q.shape != (tables.n_observations, tables.n_states):
-        raise ValueError(
+        raise InvalidArgument("q",
             f"q must have shape ({tables.n_observations}, {tables.n_states}), got {q.shape}"
         )
     return tables.reward - tables.game.epsilon * np.einsum("bks,ks->b", tables.flat_joint, q)

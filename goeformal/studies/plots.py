@@ -9,34 +9,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from goeformal.studies.files import StopCheck, save_figure
 
 __all__ = ["plot_delay", "plot_figure2", "plot_figure3", "plot_grid"]
 
 
-def _plt():
-    import matplotlib
+def _figure(**kw: Any) -> Any:
+    # matplotlib.figure.Figure, not pyplot: no global figure state, nothing to close.
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, out: Path, stem: str) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
-    png = out / f"{stem}.png"
-    for path in (png, out / f"{stem}.pdf"):
-        tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-        try:
-            fig.savefig(tmp, dpi=150, bbox_inches="tight")
-            tmp.replace(path)
-        except BaseException:  # Ctrl-C included: leave no half-written .tmp behind
-            tmp.unlink(missing_ok=True)
-            raise
-    _plt().close(fig)
-    return png
+    return Figure(**kw)
 
 
 def _matrix(rows: Sequence[dict], key: str) -> tuple[np.ndarray, list[float], list[float]]:
@@ -58,19 +44,24 @@ def _heat(ax, rows: Sequence[dict], key: str, label: str, vmax: float = 1.0) -> 
     ax.figure.colorbar(im, ax=ax, orientation="horizontal", location="top", label=label)
 
 
-def plot_figure2(rows: Sequence[dict], out: Path) -> Path:
+def plot_figure2(
+    rows: Sequence[dict], out: Path, *, should_stop: StopCheck | None = None
+) -> Path:
     """Fig. 2: ``H(τ)`` [bits] and transmission probability of the MPI schedule."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.8))
+    fig = _figure(figsize=(8, 3.8))
+    axes = fig.subplots(1, 2)
     _heat(axes[0], rows, "entropy_tau", r"$H(\tau)$ [bits]", vmax=3.0)
     _heat(axes[1], rows, "transmission_rate", "transmission probability")
-    return _save(fig, out, "fig2_schedule")
+    return save_figure(fig, out, "fig2_schedule", should_stop=should_stop)
 
 
-def plot_figure3(rows: Sequence[dict], out: Path, l_min: float, l_max: float) -> Path:
+def plot_figure3(
+    rows: Sequence[dict], out: Path, l_min: float, l_max: float, *,
+    should_stop: StopCheck | None = None,
+) -> Path:
     """Fig. 3: leakage ``L_E(n; D)`` over one episode for PP, MPI and ADE."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(7, 3.2))
+    fig = _figure(figsize=(7, 3.2))
+    ax = fig.subplots()
     for kind, style in (("pp", "o-"), ("mpi", "s-"), ("ade", "^-")):
         pts = [r for r in rows if r["policy"] == kind]
         ax.plot([r["step"] for r in pts], [r["leakage"] for r in pts], style, ms=2, lw=0.8,
@@ -82,14 +73,17 @@ def plot_figure3(rows: Sequence[dict], out: Path, l_min: float, l_max: float) ->
     ax.set_ylim(-0.05, 1.05)
     ax.legend(loc="lower right", ncols=3)
     ax.grid(alpha=0.3)
-    return _save(fig, out, "fig3_leakage_episode")
+    return save_figure(fig, out, "fig3_leakage_episode", should_stop=should_stop)
 
 
-def plot_grid(rows: Sequence[dict], out: Path, policy: str, fig_no: int) -> Path:
+def plot_grid(
+    rows: Sequence[dict], out: Path, policy: str, fig_no: int, *,
+    should_stop: StopCheck | None = None,
+) -> Path:
     """Figs. 4–6: leakage, reward, η_B and η_E heatmaps for one policy."""
-    plt = _plt()
     pts = [r for r in rows if r["policy"] == policy]
-    fig, axes = plt.subplots(2, 2, figsize=(8, 7.5))
+    fig = _figure(figsize=(8, 7.5))
+    axes = fig.subplots(2, 2)
     for ax, (key, label) in zip(
         axes.flat,
         (("mean_leakage", r"$E[L_E]$"), ("mean_reward", r"$E[r]$"),
@@ -98,15 +92,17 @@ def plot_grid(rows: Sequence[dict], out: Path, policy: str, fig_no: int) -> Path
     ):
         _heat(ax, pts, key, label)
     fig.suptitle(f"{policy.upper()} (D = {pts[0]['D']})")
-    fig.tight_layout()
-    return _save(fig, out, f"fig{fig_no}_{policy}_grid")
+    fig.set_layout_engine("tight")
+    return save_figure(fig, out, f"fig{fig_no}_{policy}_grid", should_stop=should_stop)
 
 
-def plot_delay(rows: Sequence[dict], out: Path) -> Path:
+def plot_delay(
+    rows: Sequence[dict], out: Path, *, should_stop: StopCheck | None = None
+) -> Path:
     """Fig. 7: mean ± std of leakage and reward against ``D``."""
-    plt = _plt()
     delays = sorted({r["D"] for r in rows})
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.2))
+    fig = _figure(figsize=(8, 3.2))
+    axes = fig.subplots(1, 2)
     x = np.arange(len(delays))
     for ax, key, label in ((axes[0], "mean_leakage", r"$E[L_E]$"),
                            (axes[1], "mean_reward", r"$E[r]$")):
@@ -120,5 +116,5 @@ def plot_delay(rows: Sequence[dict], out: Path) -> Path:
         ax.grid(alpha=0.3, axis="y")
     axes[0].set_ylim(0, 1)
     axes[0].legend(ncols=3, fontsize=8)
-    fig.tight_layout()
-    return _save(fig, out, "fig7_delay")
+    fig.set_layout_engine("tight")
+    return save_figure(fig, out, "fig7_delay", should_stop=should_stop)

@@ -1,4 +1,4 @@
-"""Episodes, metrics, sweeps and the paper's experiments (Sec. IV, Figs. 2–7).
+"""Episodes, metrics, sweeps and the paper's experiment tables (Sec. IV, Figs. 2–7).
 
 Every function is deterministic given its ``seed``: episode ``e`` of configuration
 ``c`` draws from ``numpy.random.default_rng([seed, c, e])``, so results do not depend
@@ -11,42 +11,62 @@ import math
 import os
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, replace
+from dataclasses import KW_ONLY, asdict, dataclass, replace
 from functools import lru_cache
 from typing import Literal
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import as_int_array, check_int, check_real
-from goeformal.chains import MarkovSource, ThetaReading, paper_chain, sample_path
-from goeformal.countermeasures import ADE, EveKind, make_eve_tracker
-from goeformal.eavesdropping import Method, leakage_from_beliefs
+from goeformal._results import Result
+from goeformal._validation import (
+    as_int_array,
+    check_choice,
+    check_int,
+    check_interval,
+    check_real,
+    check_type,
+)
+from goeformal.chains import (
+    THETA_READINGS,
+    MarkovSource,
+    ThetaReading,
+    paper_chain,
+    sample_path,
+)
+from goeformal.countermeasures import ADE, EVE_KINDS, BobController, EveKind
+from goeformal.eavesdropping import SMOOTHERS, Smoother, leakage_steps
+from goeformal.errors import InvalidArgument
 from goeformal.scheduling import (
     DEFAULT_GAMMA,
+    Baselines,
     SchedulingProblem,
     TimingPolicy,
-    best_periodic,
-    optimal_timing,
-    policy_metrics,
+    schedule_baselines,
 )
 
 __all__ = [
     "BETAS",
+    "METRICS",
     "THETAS",
     "Config",
     "EpisodeResult",
     "Setting",
+    "bob_for",
     "fig7_table",
     "figure2_table",
     "figure3_table",
     "grid_table",
     "run_episodes",
+    "setting_baselines",
+    "setting_source",
     "simulate",
+    "simulate_config",
 ]
 
 Backend = Literal["local", "dask"]
 PolicyKind = Literal["pp", "mpi", "ade"]
+POLICY_KINDS: tuple[str, ...] = ("pp", "mpi", "ade")
 
 #: Slack when comparing a leakage with ``L_max``: a leakage equal to ``L_max`` in exact
 #: arithmetic (e.g. 0.6 reached by a belief of the same entropy) carries round-off of a few
@@ -61,8 +81,8 @@ BETAS: tuple[float, ...] = tuple(round(0.2 * k, 1) for k in range(1, 11))
 # --------------------------------------------------------------------------- simulation
 
 
-@dataclass(frozen=True)
-class EpisodeResult:
+@dataclass(frozen=True, eq=False)
+class EpisodeResult(Result):
     """Per-step records of one episode and its summary metrics.
 
     ``eve_guess[n]`` is Eve's MAP guess of ``s(n)`` from the pulls up to ``n + D``
@@ -108,91 +128,71 @@ def simulate(
     source: MarkovSource,
     bob: TimingPolicy | ADE,
     n_steps: int,
-    rng: np.random.Generator,
+    rng: np.random.Generator | None,
     *,
     beta: float,
-    D: int,
-    method: Method = "exact",
-    states: NDArray[np.int64] | None = None,
+    D: int | None = None,
+    smoother: Smoother | None = None,
+    states: ArrayLike | None = None,
 ) -> EpisodeResult:
     """Simulate one episode of ``n_steps`` steps (step 0 is a pull of ``s(0) ~ mu0``).
 
-    Bob follows ``bob`` (a timing policy, e.g. MPI's or PP's, or ADE); Eve smooths the
-    pull pattern exactly with the model matching ``bob`` (for ADE, ``bob.eve``) and her
-    leakage ``L_E(n; D)`` is recorded at every step. ``states`` replays a given state
-    path instead of sampling one (``rng`` is then unused), e.g. for exact enumeration.
+    Bob follows ``bob`` (a timing policy, e.g. MPI's or PP's, or ADE) through the one
+    stepper (:class:`~goeformal.countermeasures.BobController` on
+    :func:`~goeformal.scheduling.follow`); Eve's tracker observes the pulls through the
+    one tracker loop (:func:`~goeformal.eavesdropping.leakage_steps`), and her leakage
+    ``L_E(n; D)`` is recorded at every step. For a timing policy pass Eve's ``D`` (and
+    optionally her ``smoother``); ADE owns both, so pass neither. ``states`` replays a
+    given state path instead of sampling one (``rng`` is then unused and may be ``None``).
 
     Examples
     --------
     >>> from goeformal.chains import MarkovSource
     >>> src = MarkovSource([[0.9, 0.1], [0.5, 0.5]])
-    >>> ep = simulate(src, TimingPolicy([4, 1], 4), 20, np.random.default_rng(0),
-    ...               beta=0.5, D=1)
-    >>> ep.pulls[:10].astype(int).tolist()
-    [1, 0, 0, 0, 1, 0, 0, 0, 1, 1]
-    >>> s = ep.summary()
-    >>> s["mean_reward"], s["bob_accuracy"], round(s["mean_leakage"], 4)
-    (0.65, 0.85, 0.4337)
+    >>> ep = simulate(src, TimingPolicy([4, 1], 4), 6, None, beta=0.5, D=1,
+    ...               states=[0, 0, 1, 0, 1, 1])
+    >>> ep.pulls.astype(int).tolist(), ep.estimates.tolist()
+    ([1, 0, 0, 0, 1, 1], [0, 0, 0, 0, 1, 1])
+    >>> ep.rewards.tolist()
+    [0.5, 1.0, 0.0, 1.0, 0.5, 0.5]
     """
-    if not isinstance(source, MarkovSource):
-        raise ValueError(f"source must be a MarkovSource, got {type(source).__name__}")
-    if not isinstance(bob, TimingPolicy | ADE):
-        raise ValueError(f"bob must be a TimingPolicy or an ADE, got {type(bob).__name__}")
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError("rng must be a numpy.random.Generator")
+    check_type(source, "source", MarkovSource)
+    check_type(bob, "bob", (TimingPolicy, ADE))
     n_steps = check_int(n_steps, "n_steps", low=1)
     beta = check_real(beta, "beta", low=0.0)
-    D = check_int(D, "D", low=0)
-    if isinstance(bob, ADE) and bob.D != D:
-        raise ValueError(f"D must equal the ADE's own D={bob.D}, got {D}")
-    pol = bob.policy if isinstance(bob, ADE) else bob
-    if pol.n_states != source.n_states:
-        raise ValueError("bob's policy and source have different numbers of states")
-    t_max = pol.t_max
-    est_table = source.matrix_powers(t_max).argmax(axis=2).T  # [s, Δ]
+    if isinstance(bob, TimingPolicy):
+        if D is None:
+            raise InvalidArgument("D", "D is required when bob is a TimingPolicy")
+        D = check_int(D, "D", low=0)
+    controller = BobController(source, bob, D, smoother=smoother)
+    tracker = controller.tracker
+    assert tracker is not None
     if states is None:
-        x = sample_path(source, n_steps, rng)
+        check_type(rng, "rng", np.random.Generator)
+        x = sample_path(source, n_steps, rng)  # type: ignore[arg-type]
     else:
         x = as_int_array(states, "states", ndim=1)
         if x.shape != (n_steps,) or x.min() < 0 or x.max() >= source.n_states:
-            raise ValueError(f"states must be {n_steps} state indices in 0..{source.n_states - 1}")
-    tracker = make_eve_tracker(source, bob, D, method=method)
-    H = source.stationary_entropy
-    est = np.empty(n_steps, dtype=np.int64)
-    pulls = np.zeros(n_steps, dtype=bool)
-    rew = np.empty(n_steps)
+            raise InvalidArgument(
+                "states", f"states must be {n_steps} state indices in 0..{source.n_states - 1}"
+            )
+    D = tracker.D
     leak = np.empty(n_steps)
     guess = np.full(n_steps, -1, dtype=np.int64)
-    mode = np.zeros(n_steps, dtype=np.int64)
-    xi = 0
-    next_pull = 0
-    last_s = -1
-    last_t = 0
-    for n in range(n_steps):
-        is_pull = n == next_pull
-        if n > 0:
-            tracker.observe(is_pull)
-        if is_pull:
-            s = int(x[n])
-            last_s, last_t = s, n
-            est[n] = s
-            rew[n] = 1.0 - beta
-            pulls[n] = True
-            if isinstance(bob, ADE):
-                mm = bob.mode_map(tracker) if bob.eve == "naive" else tracker.last_mode_map
-                xi = int(mm[xi, s])
-                tau = int(bob.tables()[xi, s])
-            else:
-                tau = int(bob.sigma[s])
-            next_pull = n + tau
-        else:
-            est[n] = est_table[last_s, n - last_t]
-            rew[n] = float(est[n] == x[n])
-        mode[n] = xi
-        bel = tracker.beliefs()
-        leak[n] = leakage_from_beliefs(bel, H)
-        if n >= D:
-            guess[n - D] = int(np.argmax(bel[D]))
+    pulls = np.zeros(n_steps, dtype=bool)
+    for n, (value, g) in enumerate(leakage_steps(tracker, controller.pulls(x))):
+        leak[n] = value
+        pulls[n] = tracker.last_pull == n
+        if g >= 0:
+            guess[n - D] = g
+    # Bob's estimate and reward follow from the pulls: the last received state, aged.
+    steps = np.arange(n_steps)
+    last = np.maximum.accumulate(np.where(pulls, steps, 0))
+    t_max = (bob.policy if isinstance(bob, ADE) else bob).t_max
+    est = np.where(pulls, x, source.map_estimate(t_max)[x[last], steps - last])
+    rew = np.where(pulls, 1.0 - beta, (est == x).astype(float))
+    at, modes = np.array([(n, m) for n, m, _ in controller.decisions], dtype=np.int64).T
+    mode = modes[np.searchsorted(at, steps, side="right") - 1]
     return EpisodeResult(x, est, pulls, rew, leak, guess, mode, D)
 
 
@@ -213,7 +213,7 @@ class Setting:
     l_min: float = 0.4
     l_max: float = 0.6
     eve: EveKind = "naive"
-    method: Method = "exact"
+    smoother: Smoother = "exact"
     #: A user's chain file (``MarkovSource.from_file``) instead of the paper's chain;
     #: ``theta``, ``n_states`` and ``theta_reading`` are then ignored.
     chain: str | None = None
@@ -226,68 +226,77 @@ class Setting:
         check_int(self.n_states, "n_states", low=1)
         check_int(self.t_max, "t_max", low=1)
         check_real(self.gamma, "gamma", low=0.0, high=1.0, high_open=True)
-        if self.theta_reading not in ("printed", "inverse"):
-            raise ValueError(
-                f"theta_reading must be 'printed' or 'inverse', got {self.theta_reading!r}"
-            )
-        lo = check_real(self.l_min, "l_min", low=0.0, high=1.0)
-        hi = check_real(self.l_max, "l_max", low=0.0, high=1.0)
-        if lo > hi:
-            raise ValueError(f"l_min must be <= l_max, got l_min={lo}, l_max={hi}")
-        if self.eve not in ("naive", "aware"):
-            raise ValueError(f"eve must be 'naive' or 'aware', got {self.eve!r}")
-        if self.method not in ("exact", "paper"):
-            raise ValueError(f"method must be 'exact' or 'paper', got {self.method!r}")
+        check_choice(self.theta_reading, "theta_reading", THETA_READINGS)
+        check_interval(self.l_min, self.l_max, "l_min", "l_max", low=0.0, high=1.0)
+        check_choice(self.eve, "eve", EVE_KINDS)
+        check_choice(self.smoother, "smoother", SMOOTHERS)
         if self.chain is not None and not isinstance(self.chain, str | os.PathLike):
-            raise ValueError(f"chain must be a file path or None, got {self.chain!r}")
+            raise InvalidArgument(
+                "chain", f"chain must be a file path or None, got {self.chain!r}"
+            )
 
 
 @dataclass(frozen=True)
 class Config:
-    """A setting, a policy kind and an episode length."""
+    """A setting, a policy kind and an episode length (keyword-only after ``setting``)."""
 
     setting: Setting
+    _: KW_ONLY
     policy: PolicyKind
     n_steps: int = 200
 
     def __post_init__(self) -> None:
-        if not isinstance(self.setting, Setting):
-            raise ValueError(f"setting must be a Setting, got {type(self.setting).__name__}")
-        if self.policy not in ("pp", "mpi", "ade"):
-            raise ValueError(f"policy must be 'pp', 'mpi' or 'ade', got {self.policy!r}")
+        check_type(self.setting, "setting", Setting)
+        check_choice(self.policy, "policy", POLICY_KINDS)
         check_int(self.n_steps, "n_steps", low=1)
         if self.n_steps <= self.setting.D:
-            raise ValueError(
+            raise InvalidArgument("n_steps",
                 f"n_steps must be > D={self.setting.D} so that Eve's accuracy is defined, "
                 f"got {self.n_steps}"
             )
 
 
-@lru_cache(maxsize=256)
-def _build(setting: Setting) -> tuple[MarkovSource, TimingPolicy, TimingPolicy]:
-    # Pure function of a frozen setting; the cache only saves re-solving the MDP for
-    # every episode of the same configuration.
+def setting_source(setting: Setting) -> MarkovSource:
+    """The chain of a setting: the user's chain file, or the paper's chain."""
     if setting.chain is not None:
-        src = MarkovSource.from_file(setting.chain)
-    else:
-        src = paper_chain(setting.n_states, setting.theta, theta_reading=setting.theta_reading)
-    prob = SchedulingProblem(src, setting.beta, setting.gamma, setting.t_max)
-    mpi = optimal_timing(prob)
-    pp, _ = best_periodic(prob)
-    return src, mpi, pp
+        return MarkovSource.from_file(setting.chain)
+    return paper_chain(setting.n_states, setting.theta, theta_reading=setting.theta_reading)
+
+
+@lru_cache(maxsize=256)
+def setting_baselines(setting: Setting) -> Baselines:
+    """MPI's ``σ`` and the best PP of a setting (:func:`~goeformal.scheduling.schedule_baselines`).
+
+    Pure function of a frozen setting; the cache only saves re-solving the MDP for every
+    episode of the same configuration (and shares the source's matrix powers).
+    """
+    prob = SchedulingProblem(
+        setting_source(setting), beta=setting.beta, gamma=setting.gamma, t_max=setting.t_max
+    )
+    return schedule_baselines(prob)
 
 
 def bob_for(config: Config) -> tuple[MarkovSource, TimingPolicy | ADE]:
     """The source and Bob's strategy of a configuration."""
     st = config.setting
-    src, mpi, pp = _build(st)
+    base = setting_baselines(st)
+    src = base.problem.source
     if config.policy == "mpi":
-        return src, mpi
+        return src, base.sigma
     if config.policy == "pp":
-        return src, pp
-    if config.policy == "ade":
-        return src, ADE(mpi, int(pp.sigma[0]), st.l_min, st.l_max, st.D, st.eve, st.method)
-    raise ValueError(f"policy must be 'pp', 'mpi' or 'ade', got {config.policy!r}")
+        return src, base.pp
+    return src, ADE.from_baselines(
+        base, l_min=st.l_min, l_max=st.l_max, D=st.D, eve=st.eve, smoother=st.smoother
+    )
+
+
+def simulate_config(config: Config, rng: np.random.Generator) -> EpisodeResult:
+    """One episode of a configuration (Eve's ``D`` and smoother from its setting)."""
+    st = config.setting
+    src, bob = bob_for(config)
+    if isinstance(bob, ADE):
+        return simulate(src, bob, config.n_steps, rng, beta=st.beta)
+    return simulate(src, bob, config.n_steps, rng, beta=st.beta, D=st.D, smoother=st.smoother)
 
 
 def _episode_chunk(chunk: list[tuple[Config, int, int, int]]) -> list[dict[str, float]]:
@@ -296,11 +305,8 @@ def _episode_chunk(chunk: list[tuple[Config, int, int, int]]) -> list[dict[str, 
 
 def _episode_task(args: tuple[Config, int, int, int]) -> dict[str, float]:
     config, seed, c, e = args
-    src, bob = bob_for(config)
-    rng = np.random.default_rng([seed, c, e])
-    st = config.setting
-    res = simulate(src, bob, config.n_steps, rng, beta=st.beta, D=st.D, method=st.method)
-    return res.summary(st.l_max)
+    res = simulate_config(config, np.random.default_rng([seed, c, e]))
+    return res.summary(config.setting.l_max)
 
 
 def run_episodes(
@@ -319,15 +325,23 @@ def run_episodes(
     jobs = check_int(jobs, "jobs", low=1)
     seed = check_int(seed, "seed", low=0)
     if isinstance(configs, Config | str) or not isinstance(configs, Iterable):
-        raise ValueError(f"configs must be a sequence of Config, got {type(configs).__name__}")
+        raise InvalidArgument(
+            "configs", f"configs must be a sequence of Config, got {type(configs).__name__}"
+        )
     configs = list(configs)
     for cfg in configs:
         if not isinstance(cfg, Config):
-            raise ValueError(f"configs must hold Config objects, got {type(cfg).__name__}")
+            raise InvalidArgument(
+                "configs", f"configs must hold Config objects, got {type(cfg).__name__}"
+            )
     if backend not in ("local", "dask"):
-        raise ValueError(f"backend must be 'local' or 'dask', got {backend!r}")
+        raise InvalidArgument(
+            "backend", f"backend must be 'local' or 'dask', got {backend!r}"
+        )
     if progress is not None and not callable(progress):
-        raise ValueError(f"progress must be callable or None, got {type(progress).__name__}")
+        raise InvalidArgument(
+            "progress", f"progress must be callable or None, got {type(progress).__name__}"
+        )
     tasks = [(cfg, seed, c, e) for c, cfg in enumerate(configs) for e in range(n_episodes)]
     flat: list[dict[str, float]] = []
     if backend == "dask":
@@ -367,7 +381,7 @@ def run_episodes(
                 raise
             pool.shutdown()
     else:
-        raise ValueError(f"backend must be 'local' or 'dask', got {backend!r}")
+        raise InvalidArgument("backend", f"backend must be 'local' or 'dask', got {backend!r}")
     return [flat[c * n_episodes : (c + 1) * n_episodes] for c in range(len(configs))]
 
 
@@ -375,9 +389,11 @@ def _run_dask(tasks: list[tuple[Config, int, int, int]], scheduler: str | None) 
     try:
         from distributed import Client
     except ImportError as exc:  # pragma: no cover - depends on the parallel extra
-        raise ValueError("backend='dask' needs the 'parallel' extra (dask[distributed])") from exc
+        raise InvalidArgument(
+            "backend", "backend='dask' needs the 'parallel' extra (dask[distributed])"
+        ) from exc
     if not scheduler:
-        raise ValueError("scheduler: backend='dask' needs a scheduler address")
+        raise InvalidArgument("scheduler", "scheduler: backend='dask' needs a scheduler address")
     with Client(scheduler) as client:
         futures = client.map(_episode_task, tasks, pure=False)
         return client.gather(futures)
@@ -388,7 +404,7 @@ def _run_dask(tasks: list[tuple[Config, int, int, int]], scheduler: str | None) 
 
 def _check_base(base: object, name: str = "base") -> None:
     if not isinstance(base, Setting):
-        raise ValueError(f"{name} must be a Setting, got {type(base).__name__}")
+        raise InvalidArgument(name, f"{name} must be a Setting, got {type(base).__name__}")
 
 
 def _agg(rows: Iterable[dict[str, float]], key: str) -> tuple[float, float]:
@@ -425,10 +441,8 @@ def figure2_table(
     for th in thetas:
         for b in betas:
             st = replace(base, theta=th, beta=b)
-            src, mpi, pp = _build(st)
-            prob = SchedulingProblem(src, b, st.gamma, st.t_max)
-            m = policy_metrics(prob, mpi)
-            pm = policy_metrics(prob, pp)
+            bl = setting_baselines(st)
+            m, pm, pp = bl.mpi_metrics, bl.pp_metrics, bl.pp
             rows.append(
                 {
                     "theta": th,
@@ -454,11 +468,8 @@ def figure3_table(setting: Setting = Setting(), n_steps: int = 200, seed: int = 
     seed = check_int(seed, "seed", low=0)
     rows = []
     for kind in ("pp", "mpi", "ade"):
-        src, bob = bob_for(Config(setting, kind, n_steps))  # type: ignore[arg-type]
-        res = simulate(
-            src, bob, n_steps, np.random.default_rng([seed, 3]), beta=setting.beta,
-            D=setting.D, method=setting.method,
-        )
+        cfg = Config(setting, policy=kind, n_steps=n_steps)  # type: ignore[arg-type]
+        res = simulate_config(cfg, np.random.default_rng([seed, 3]))
         for n in range(n_steps):
             rows.append({"policy": kind, "step": n, "leakage": float(res.leakage[n]),
                          "mode": int(res.mode[n]), "pull": bool(res.pulls[n])})
@@ -486,7 +497,7 @@ def grid_table(
     """Figs. 4–6: mean (and std over episodes) of every metric per grid point and policy."""
     _check_base(base)
     configs = [
-        Config(replace(base, theta=th, beta=b), pol, n_steps)
+        Config(replace(base, theta=th, beta=b), policy=pol, n_steps=n_steps)
         for pol in policies for th in thetas for b in betas
     ]
     res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,
@@ -508,7 +519,7 @@ def fig7_table(
 ) -> list[dict]:
     """Fig. 7: mean ± std over episodes of leakage and reward for each ``D``."""
     _check_base(base)
-    configs = [Config(replace(base, D=d), pol, n_steps)
+    configs = [Config(replace(base, D=d), policy=pol, n_steps=n_steps)
                for d in delays for pol in ("pp", "mpi", "ade")]
     res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,
                        scheduler=scheduler, progress=progress)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections.abc import Sequence
@@ -11,28 +10,43 @@ from typing import Any
 
 import numpy as np
 
-from goeformal._validation import check_int, check_real
+from goeformal._validation import check_choice, check_int, check_real, check_type
 from goeformal.chains import MarkovSource, random_ergodic
-from goeformal.game.entropy import entropy_guarantee, solve_entropy_game
-from goeformal.game.history import Chooser, evaluate_history_dependent
-from goeformal.game.lp import (
+from goeformal.countermeasures import ADE, ade_chooser
+from goeformal.errors import InvalidArgument
+from goeformal.game import (
     DEFAULT_MAX_ENTRIES,
+    Chooser,
+    GameTables,
     LPSolver,
+    TimingGame,
+    entropy_guarantee,
+    evaluate_history_dependent,
+    game_tables,
     payoff_matrix_shape,
+    policy_label,
     solve_compact,
+    solve_entropy_game,
     solve_equilibrium,
     solve_explicit,
 )
-from goeformal.game.model import GameTables, TimingGame, game_tables, policy_label
 from goeformal.scheduling import (
     DEFAULT_GAMMA,
+    Baselines,
     SchedulingProblem,
     TimingPolicy,
-    best_periodic,
-    optimal_timing,
+    schedule_baselines,
 )
+from goeformal.studies.files import save_figure, write_csv
 
-__all__ = ["SCALING_FIELDS", "benchmark", "policy_index", "pure_guarantees", "scaling_study"]
+__all__ = [
+    "SCALING_FIELDS",
+    "benchmark",
+    "game_report",
+    "policy_index",
+    "pure_guarantees",
+    "scaling_study",
+]
 
 
 def policy_index(sigma: Sequence[int] | np.ndarray | TimingPolicy, t_max: int) -> int:
@@ -58,6 +72,7 @@ def benchmark(
     gamma: float = DEFAULT_GAMMA,
     tables: GameTables | None = None,
     payoff: str = "accuracy",
+    baselines: Baselines | None = None,
 ) -> dict[str, Any]:
     """How far Bob's schedulers are from the game value (what each *guarantees* against
     an Eve who knows it and best-responds exactly).
@@ -72,6 +87,10 @@ def benchmark(
     apply); ``payoff="entropy"`` the log-score game (:func:`solve_entropy_game`, conic
     solver CLARABEL), where every scheduler's guarantee is its reward plus ε times Eve's
     exact conditional entropy.
+
+    ``baselines`` (:func:`~goeformal.scheduling.schedule_baselines` on the game's chain,
+    ``β`` and ``T_max``) saves re-solving MPI when the caller has them already (the CLI
+    builds ADE from the same ones); by default they are built with discount ``gamma``.
 
     Returns
     -------
@@ -95,13 +114,13 @@ def benchmark(
     >>> {k: round(v, 4) for k, v in b["gaps"].items() if v is not None}
     {'mpi': 0.6008, 'pp': 0.0058, 'best_pure': 0.0058}
     """
-    if not isinstance(game, TimingGame):
-        raise ValueError(f"game must be a TimingGame, got {type(game).__name__}")
+    check_type(game, "game", TimingGame)
     if chooser is not None and not callable(chooser):
-        raise ValueError(f"chooser must be callable or None, got {type(chooser).__name__}")
+        raise InvalidArgument(
+            "chooser", f"chooser must be callable or None, got {type(chooser).__name__}"
+        )
     check_real(gamma, "gamma", low=0.0, high=1.0, high_open=True)
-    if payoff not in ("accuracy", "entropy"):
-        raise ValueError(f"payoff must be 'accuracy' or 'entropy', got {payoff!r}")
+    check_choice(payoff, "payoff", ("accuracy", "entropy"))
     tab = game_tables(game) if tables is None else tables
     if payoff == "accuracy":
         eq = solve_equilibrium(game, method=method, solver=solver, tables=tab)  # type: ignore[arg-type]
@@ -110,9 +129,19 @@ def benchmark(
         eq = solve_entropy_game(game, tables=tab)
         B = len(tab.policies)
         pure = np.array([entropy_guarantee(tab, np.eye(B)[i]) for i in range(B)])
-    problem = SchedulingProblem(game.source, game.beta, gamma=gamma, t_max=game.t_max)
-    mpi = optimal_timing(problem)
-    pp = best_periodic(problem)[0]
+    if baselines is None:
+        baselines = schedule_baselines(
+            SchedulingProblem(game.source, beta=game.beta, gamma=gamma, t_max=game.t_max)
+        )
+    else:
+        check_type(baselines, "baselines", Baselines)
+        bp = baselines.problem
+        if bp.source is not game.source or bp.beta != game.beta or bp.t_max != game.t_max:
+            raise InvalidArgument(
+                "baselines", "baselines must be built on the game's source, beta and t_max"
+            )
+        gamma = bp.gamma
+    mpi, pp = baselines.sigma, baselines.pp
     best = int(np.argmax(pure))
     guaranteed: dict[str, float | None] = {
         "mpi": float(pure[policy_index(mpi, game.t_max)]),
@@ -228,7 +257,7 @@ def scaling_study(
         for T in t_max:
             T = check_int(T, "t_max", low=1)
             src = MarkovSource(random_ergodic(S, seed + S))
-            game = TimingGame(src, horizon, D, beta, epsilon, T)
+            game = TimingGame(src, horizon=horizon, D=D, beta=beta, epsilon=epsilon, t_max=T)
             row: dict[str, Any] = dict.fromkeys(SCALING_FIELDS)
             row.update(n_states=S, t_max=T, horizon=horizon, D=D, n_policies=T**S)
             if T**S > max_policies:
@@ -261,11 +290,10 @@ def scaling_study(
                 en, t_h = _timed(lambda g=game, tb=tab: solve_entropy_game(g, tables=tb))
                 row.update(entropy_time_s=t_h, entropy_value=en.value)
             rows.append(row)
-    with open(out / f"{stem}.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=SCALING_FIELDS)
-        w.writeheader()
-        for row in rows:
-            w.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    write_csv(
+        [{k: ("" if v is None else v) for k, v in row.items()} for row in rows],
+        out / f"{stem}.csv", fieldnames=SCALING_FIELDS,
+    )
     _plot_scaling(rows, out, stem)
     return rows
 
@@ -308,5 +336,34 @@ def _plot_scaling(rows: list[dict[str, Any]], out: Path, stem: str) -> None:
     ax2.set_ylabel("wall time [s]")
     ax2.set_title("Exact solve time (certified)")
     ax2.legend(fontsize=6.5)
-    fig.savefig(out / f"{stem}.png", dpi=130)
-    fig.savefig(out / f"{stem}.pdf")
+    save_figure(fig, out, stem, dpi=130)
+
+
+def game_report(
+    game: TimingGame,
+    *,
+    gamma: float = DEFAULT_GAMMA,
+    l_min: float = 0.4,
+    l_max: float = 0.6,
+    eve: str = "naive",
+    method: str = "compact",
+    solver: LPSolver = "HIGHS",
+    payoff: str = "accuracy",
+) -> dict[str, Any]:
+    """The CLI's ``game`` report: :func:`benchmark` with ADE plugged in, MPI solved once.
+
+    ADE switches on the leakage ``1 - H(φ)/H(μ)``, undefined when ``μ`` is a point mass (a
+    one-state chain, or every state but one transient): the game is still solved then,
+    without ADE, and the report says so under ``ade_skipped``.
+    """
+    check_type(game, "game", TimingGame)
+    base = schedule_baselines(
+        SchedulingProblem(game.source, beta=game.beta, gamma=gamma, t_max=game.t_max)
+    )
+    ade = ADE.from_baselines(base, l_min=l_min, l_max=l_max, D=game.D, eve=eve)
+    chooser = ade_chooser(game.source, ade) if game.source.stationary_entropy > 0 else None
+    res = benchmark(game, chooser=chooser, method=method, solver=solver, payoff=payoff,
+                    baselines=base)
+    if chooser is None:
+        res["ade_skipped"] = "H(μ) = 0: the leakage that drives ADE is undefined"
+    return res

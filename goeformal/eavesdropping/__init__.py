@@ -1,0 +1,33 @@
+"""Eve, the timing eavesdropper (Sec. III-A of the paper), split by concept:
+
+* :mod:`~goeformal.eavesdropping.model`: what Eve knows (:class:`EveModel`) and the
+  leakage measure (:func:`leakage_from_beliefs`, eq. leakage);
+* :mod:`~goeformal.eavesdropping.hmm`: the exact per-step HMM ``z = (s, c)``, the
+  reference view and the base of the game's tables;
+* :mod:`~goeformal.eavesdropping.tracker`: the online epoch smoother
+  (:class:`EveTracker`) and the one loop that drives it (:func:`track`);
+* :mod:`~goeformal.eavesdropping.leakage`: leakage traces, smoothing and the exact law of
+  the leakage;
+* :mod:`~goeformal.eavesdropping.oracles`: brute-force enumeration, the test oracle.
+"""
+
+from goeformal.eavesdropping.hmm import *  # noqa: F403
+from goeformal.eavesdropping.hmm import __all__ as _hmm_all
+from goeformal.eavesdropping.leakage import *  # noqa: F403
+from goeformal.eavesdropping.leakage import __all__ as _leakage_all
+from goeformal.eavesdropping.model import *  # noqa: F403
+from goeformal.eavesdropping.model import __all__ as _model_all
+from goeformal.eavesdropping.oracles import *  # noqa: F403
+from goeformal.eavesdropping.oracles import __all__ as _oracles_all
+from goeformal.eavesdropping.tracker import *  # noqa: F403
+from goeformal.eavesdropping.tracker import __all__ as _tracker_all
+from goeformal.errors import ImpossibleObservationError
+
+__all__ = [
+    *_model_all,
+    *_hmm_all,
+    *_tracker_all,
+    *_leakage_all,
+    *_oracles_all,
+    "ImpossibleObservationError",
+]

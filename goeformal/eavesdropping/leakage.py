@@ -1,0 +1,259 @@
+"""Eve's leakage over an episode, her smoothed posteriors, and the exact law of the
+leakage over all pull patterns (eq. leakage of the paper).
+
+All three run through the one tracker loop, :func:`goeformal.eavesdropping.track`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from goeformal._results import Result
+from goeformal._validation import check_choice, check_int
+from goeformal.eavesdropping.model import (
+    SMOOTHERS,
+    EveModel,
+    OnImpossible,
+    Smoother,
+    _as_pulls,
+    _check_D,
+    _check_model,
+    leakage_from_beliefs,
+)
+from goeformal.eavesdropping.tracker import EveTracker, track
+from goeformal.errors import InvalidArgument
+
+__all__ = [
+    "LeakageDistribution",
+    "LeakageTrace",
+    "SmoothingResult",
+    "iter_leakage",
+    "leakage_distribution",
+    "leakage_steps",
+    "leakage_trace",
+    "smooth",
+]
+
+
+def leakage_steps(tracker: EveTracker, pulls: Iterable[object]) -> Iterator[tuple[float, int]]:
+    """``(L_E(n; D), guess)`` for ``n = 0, 1, ...`` along ``pulls``, from ``tracker``.
+
+    ``guess`` is Eve's MAP guess of ``s(n - D)`` from ``y(0..n)`` (``-1`` while ``n < D``).
+    Shared by :func:`iter_leakage`, :func:`leakage_trace` and the episode simulator.
+    """
+    H = tracker.model.mu_entropy
+    D = tracker.D
+    for tr in track(tracker, pulls):
+        bel = tr.beliefs()
+        yield leakage_from_beliefs(bel, H), (int(np.argmax(bel[D])) if tr.n >= D else -1)
+
+
+@dataclass(frozen=True, eq=False)
+class LeakageTrace(Result):
+    """``L_E(n; D)`` for every step of an episode, with Eve's delayed MAP guesses.
+
+    ``guess[n]`` is ``argmax φ_E(n + D; D)``, Eve's guess of ``s(n)`` after ``D`` more
+    steps (``-1`` for the last ``D`` steps, which she has not finished observing).
+    """
+
+    leakage: NDArray[np.float64]
+    guess: NDArray[np.int64]
+    loglik: float
+    blind_steps: tuple[int, ...]
+    D: int
+    smoother: str
+
+
+def iter_leakage(
+    model: EveModel,
+    pulls: Iterable[bool],
+    D: int,
+    *,
+    smoother: Smoother = "exact",
+    on_impossible: OnImpossible = "raise",
+) -> Iterator[tuple[float, int]]:
+    """Stream ``(L_E(n; D), guess)`` for ``n = 0, 1, ...`` from an iterable of pulls.
+
+    ``guess`` is Eve's MAP guess of ``s(n - D)`` (``-1`` while ``n < D``). Memory is
+    bounded in ``D``, ``|S|`` and ``t_max`` whatever the length of ``pulls``, which may be
+    a generator (e.g. a 10^6-step episode never held in memory).
+    """
+    tracker = EveTracker(model, D, smoother=smoother, on_impossible=on_impossible)
+    return leakage_steps(tracker, pulls)
+
+
+def leakage_trace(
+    model: EveModel,
+    pulls: ArrayLike,
+    D: int,
+    *,
+    smoother: Smoother = "exact",
+    on_impossible: OnImpossible = "raise",
+) -> LeakageTrace:
+    """Eve's leakage ``L_E(n; D)`` at every step ``n`` of the pull pattern (eq. leakage).
+
+    Streams through :class:`EveTracker`: memory is bounded in ``D``, ``|S|``, ``t_max``
+    apart from the two output arrays.
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> from goeformal.scheduling import TimingPolicy
+    >>> src = MarkovSource([[0.1, 0.9], [0.9, 0.1]])
+    >>> m = EveModel(src, TimingPolicy([1, 2], 2))
+    >>> tr = leakage_trace(m, [1, 1, 0, 1], D=1)
+    >>> tr.leakage.round(3).tolist()
+    [0.0, 1.0, 1.0, 0.531]
+    """
+    y = _as_pulls(pulls)
+    tracker = EveTracker(model, D, smoother=smoother, on_impossible=on_impossible)
+    N = y.size
+    L = np.empty(N)
+    guess = np.full(N, -1, dtype=np.int64)
+    for n, (leak, g) in enumerate(leakage_steps(tracker, y)):
+        L[n] = leak
+        if g >= 0:
+            guess[n - tracker.D] = g
+    return LeakageTrace(
+        L, guess, tracker.loglik, tuple(tracker.blind_steps), tracker.D, smoother
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class SmoothingResult(Result):
+    """Fixed-interval smoothing ``Pr(s(m) | y(0..n))`` for every ``m <= n``.
+
+    ``loglik`` (log-probability of the pattern) is the normaliser: the certificate that
+    the posteriors come from a pattern the model can produce.
+    """
+
+    posteriors: NDArray[np.float64]
+    loglik: float
+    smoother: str
+
+
+def smooth(
+    model: EveModel,
+    pulls: ArrayLike,
+    *,
+    smoother: Smoother = "exact",
+    on_impossible: OnImpossible = "raise",
+) -> SmoothingResult:
+    """One smoothing pass: ``φ(m) = Pr(s(m) = . | y(0..n))`` for all ``m``, by the epoch
+    forward–backward (``O(|S|^2)`` per epoch plus ``O(|S|^2)`` per in-between step).
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> from goeformal.scheduling import TimingPolicy
+    >>> m = EveModel(MarkovSource([[0.1, 0.9], [0.9, 0.1]]), TimingPolicy([1, 2], 2))
+    >>> res = smooth(m, [1, 1, 0, 1])     # pulls at steps 0, 1 and 3
+    >>> res.posteriors.round(3).tolist()
+    [[1.0, 0.0], [0.0, 1.0], [0.9, 0.1], [0.18, 0.82]]
+    """
+    y = _as_pulls(pulls)
+    tracker = EveTracker(model, y.size, smoother=smoother, on_impossible=on_impossible)
+    for _ in track(tracker, y):
+        pass
+    post = tracker.beliefs()[::-1].copy()
+    return SmoothingResult(post, tracker.loglik, smoother)
+
+
+@dataclass(frozen=True, eq=False)
+class LeakageDistribution(Result):
+    """Exact law of ``L_E(n; D)`` over all pull patterns of positive probability.
+
+    ``patterns[i]`` (tuple of pull steps) has probability ``probs[i]`` and leakage
+    ``values[i]``; :meth:`pmf` merges equal values.
+    """
+
+    patterns: tuple[tuple[int, ...], ...]
+    probs: NDArray[np.float64]
+    values: NDArray[np.float64]
+    n: int
+    D: int
+
+    @property
+    def mean(self) -> float:
+        return float(self.probs @ self.values)
+
+    def pmf(self, decimals: int = 12) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(support, mass)`` with values equal to ``decimals`` places merged."""
+        key = np.round(self.values, decimals)
+        support, inv = np.unique(key, return_inverse=True)
+        return support, np.bincount(inv, weights=self.probs)
+
+    def cdf(self, x: ArrayLike) -> NDArray[np.float64]:
+        xs = np.asarray(x, dtype=float)
+        if np.any(np.isnan(xs)):
+            raise InvalidArgument("x", "x must not be NaN (the CDF of a NaN is undefined)")
+        support, mass = self.pmf()
+        cum = np.cumsum(mass)
+        idx = np.searchsorted(support, xs, side="right")
+        return np.where(idx > 0, cum[np.maximum(idx - 1, 0)], 0.0)
+
+
+def _enumerate_patterns(model: EveModel, n: int, limit: int) -> list[tuple[tuple[int, ...], float]]:
+    """All pull patterns on ``0..n`` with their exact probabilities (DFS over epochs)."""
+    P, sig = model.powers, model.policy.sigma
+    out: list[tuple[tuple[int, ...], float]] = []
+    stack: list[tuple[tuple[int, ...], NDArray[np.float64]]] = [((0,), model.source.mu0.copy())]
+    while stack:
+        times, f = stack.pop()  # f: unnormalised joint of the last received state
+        t = times[-1]
+        for tau in np.unique(sig[f > 0]):
+            tau = int(tau)
+            if t + tau > n:
+                continue
+            e = f * (sig == tau)
+            stack.append(((*times, t + tau), e @ P[tau]))
+        p_silent = float(f[sig > n - t].sum())
+        if p_silent > 0:
+            out.append((times, p_silent))
+            if len(out) > limit:
+                raise InvalidArgument(
+                    "limit",
+                    f"more than limit={limit} pull patterns up to n={n}; lower n or raise limit",
+                )
+    return out
+
+
+def leakage_distribution(
+    model: EveModel, n: int, D: int, *, smoother: Smoother = "exact", limit: int = 200_000
+) -> LeakageDistribution:
+    """Exact distribution of ``L_E(n; D)`` over Eve's observations (tiny chains).
+
+    Enumerates every pull pattern of positive probability on steps ``0..n`` together
+    with its exact probability, and evaluates the leakage of each with the smoother.
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> from goeformal.scheduling import TimingPolicy
+    >>> m = EveModel(MarkovSource([[0.1, 0.9], [0.9, 0.1]]), TimingPolicy([1, 2], 2))
+    >>> dist = leakage_distribution(m, n=3, D=1)
+    >>> dist.patterns
+    ((0, 2), (0, 2, 3), (0, 1, 3), (0, 1, 2), (0, 1, 2, 3))
+    >>> dist.probs.round(3).tolist()
+    [0.41, 0.09, 0.45, 0.045, 0.005]
+    >>> support, mass = dist.pmf()
+    >>> support.round(3).tolist(), mass.round(3).tolist(), round(dist.mean, 4)
+    ([0.531, 1.0], [0.45, 0.55], 0.789)
+    """
+    _check_model(model)
+    n = check_int(n, "n", low=0)
+    D = _check_D(D)
+    limit = check_int(limit, "limit", low=1)
+    check_choice(smoother, "smoother", SMOOTHERS)
+    pats = _enumerate_patterns(model, n, limit)
+    probs = np.array([p for _, p in pats])
+    values = np.empty(len(pats))
+    for i, (times, _) in enumerate(pats):
+        y = np.zeros(n + 1, dtype=bool)
+        y[list(times)] = True
+        values[i] = leakage_trace(model, y, D, smoother=smoother).leakage[-1]
+    return LeakageDistribution(tuple(t for t, _ in pats), probs, values, n, D)

@@ -1,0 +1,62 @@
+"""The errors goeformal raises on bad input.
+
+Every refusal of a user's value is an :class:`InvalidArgument`, a ``ValueError`` that
+names the parameter it is about in :attr:`InvalidArgument.argument`. Callers (the CLI,
+a user's own wrapper) map that name to their own vocabulary without parsing the message.
+"""
+
+from __future__ import annotations
+
+__all__ = ["ImpossibleObservationError", "InvalidArgument"]
+
+
+class InvalidArgument(ValueError):
+    """A value refused by a goeformal entry point.
+
+    Parameters
+    ----------
+    argument : str
+        Name of the offending parameter as the called function spells it (``"beta"``,
+        ``"P"``, ``"pulls"``...).
+    message : str
+        The full, human-readable message; it starts with the argument's name.
+
+    Examples
+    --------
+    >>> from goeformal.scheduling import SchedulingProblem
+    >>> from goeformal.chains import MarkovSource
+    >>> try:
+    ...     SchedulingProblem(MarkovSource([[1.0]]), beta=-1.0)
+    ... except InvalidArgument as exc:
+    ...     print(exc.argument, "|", exc)
+    beta | beta must be >= 0.0, got -1.0
+    """
+
+    def __init__(self, argument: str, message: str) -> None:
+        super().__init__(message)
+        self.argument = argument
+
+    def __reduce__(self):  # picklable across worker processes
+        return (type(self), (self.argument, str(self)))
+
+
+class ImpossibleObservationError(InvalidArgument):
+    """The pull pattern has probability zero under Eve's model (``argument="pulls"``).
+
+    Attributes
+    ----------
+    step : int
+        First step at which the pattern became impossible.
+    """
+
+    def __init__(self, step: int, detail: str) -> None:
+        super().__init__(
+            "pulls",
+            f"pulls: the observation at step {step} is impossible under Eve's model "
+            f"({detail}); pass on_impossible='blind' for a mis-specified Eve",
+        )
+        self.step = step
+
+    def __reduce__(self):
+        detail = str(self).split("(", 1)[1].rsplit(")", 1)[0]
+        return (type(self), (self.step, detail))
