@@ -1,7 +1,13 @@
 """goeformal: exact analysis of timing attacks on goal-oriented communication.
 
-The modules follow the paper's flow, imports pointing one way:
-``chains -> scheduling -> eavesdropping -> countermeasures -> game -> experiments -> cli``.
+Three layers, imports pointing down only (``docs/architecture.md``):
+
+* core, following the paper: ``chains -> scheduling -> eavesdropping -> countermeasures
+  -> game``;
+* ``goeformal.studies``: simulations, sweeps, the paper reproduction, game benchmarks,
+  plots and files;
+* the shell, ``goeformal.cli``.
+
 Conventions are in ``docs/model.md``.
 """
 

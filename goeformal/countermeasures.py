@@ -141,11 +141,11 @@ class ADE:
     >>> ade = ADE(TimingPolicy([4, 1], 4), period=2, l_min=0.4, l_max=0.6, D=1, eve="aware")
     >>> ade.tables().tolist()               # intervals: mode 0 (σ) and mode 1 (PP)
     [[4, 1], [2, 2]]
-    >>> bob = BobController(src, ade)
-    >>> pulls = [bool(y) for _ in track(bob.tracker, bob.pulls([0, 1, 1, 0, 0, 0, 1, 0]))
-    ...          for y in [bob.tracker.last_pull == bob.tracker.n]]
-    >>> len(pulls), pulls[0]
-    (8, True)
+    >>> bob = BobController(src, ade)       # Bob running ADE along a given state path
+    >>> for tracker in track(bob.tracker, bob.pulls([0, 1, 1, 0, 0, 0, 1, 0])):
+    ...     pass                             # Eve observes each step before Bob decides
+    >>> bob.decisions                        # (pull step, mode chosen, interval τ)
+    [(0, 1, 2), (2, 0, 1), (3, 1, 2), (5, 0, 4)]
     """
 
     policy: TimingPolicy

@@ -10,8 +10,8 @@ import pytest
 from goeformal.chains import MarkovSource, entropy_bits, random_ergodic
 from goeformal.countermeasures import ADE, ade_rule, make_eve_tracker, predict_leakage
 from goeformal.eavesdropping import EveModel, EveTracker
-from goeformal.studies.episodes import simulate
 from goeformal.scheduling import TimingPolicy
+from goeformal.studies.episodes import simulate
 
 
 @pytest.mark.parametrize(

@@ -30,12 +30,12 @@ from hypothesis import strategies as st
 from goeformal import chains as ch
 from goeformal import countermeasures as cm
 from goeformal import eavesdropping as ev
-from goeformal import experiments as ex
 from goeformal import game as gm
 from goeformal import scheduling as sch
 from goeformal.chains import MarkovSource
 from goeformal.eavesdropping import EveModel, ImpossibleObservationError
 from goeformal.scheduling import SchedulingProblem, TimingPolicy
+from goeformal.studies import episodes as ex
 
 FUZZ = settings(
     max_examples=100,

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
 from goeformal.chains import MarkovSource, random_ergodic
-from goeformal.eavesdropping import EveModel, per_step_hmm
+from goeformal.eavesdropping import EveModel, per_step_hmm, per_step_transitions
 from goeformal.game import (
     TimingGame,
     conditional_entropy,
@@ -42,7 +42,6 @@ from goeformal.game import (
     solve_matrix_game,
     stationary_chooser,
 )
-from goeformal.eavesdropping import per_step_transitions
 from goeformal.scheduling import TimingPolicy, pull_pattern
 from goeformal.studies.game import benchmark, policy_index, pure_guarantees, scaling_study
 

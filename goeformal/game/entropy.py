@@ -32,12 +32,12 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._results import SolverResult
 from goeformal._validation import check_real, check_type
 from goeformal.chains import conditional_entropy_bits
 from goeformal.errors import InvalidArgument
 from goeformal.game.lp import (
     Certificate,
+    CertifiedResult,
     _check_solver,
     _check_tables,
     _make_certificate,
@@ -48,7 +48,6 @@ from goeformal.game.model import (
     TimingGame,
     _as_mixture,
     game_tables,
-    mixture_support,
 )
 
 __all__ = [
@@ -129,7 +128,7 @@ def entropy_payoff_against(tables: GameTables, q: ArrayLike) -> NDArray[np.float
 
 
 @dataclass(frozen=True, eq=False)
-class EntropyEquilibrium(SolverResult):
+class EntropyEquilibrium(CertifiedResult):
     """Certified solution of the entropy game.
 
     ``eve_strategy[i]`` is Eve's forecast at observation ``tables.observations[i]`` (her
@@ -145,22 +144,7 @@ class EntropyEquilibrium(SolverResult):
     status: str
     method: str = "entropy"
 
-    @property
-    def success(self) -> bool:  # type: ignore[override]
-        """The certificate passed (lower and upper bound within tolerance)."""
-        return self.certificate.passed
-
-    @property
-    def message(self) -> str:  # type: ignore[override]
-        c = self.certificate
-        verdict = "certified" if c.passed else "NOT certified"
-        return (
-            f"{verdict}: bounds [{c.bob_guarantee:.9g}, {c.eve_guarantee:.9g}], gap "
-            f"{c.max_deviation_gain:.1e}, tolerance {c.tolerance:.0e} (solver status {self.status})"
-        )
-
-    def bob_support(self, atol: float = ENTROPY_SUPPORT_ATOL) -> dict[str, float]:
-        return mixture_support(self.tables, self.bob_strategy, atol)
+    support_atol = ENTROPY_SUPPORT_ATOL  # interior-point zeros are ~1e-8, not ~1e-15
 
 
 def solve_entropy_game(

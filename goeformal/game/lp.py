@@ -48,6 +48,7 @@ __all__ = [
     "DEFAULT_MAX_ENTRIES",
     "DEFAULT_TOL",
     "Certificate",
+    "CertifiedResult",
     "Equilibrium",
     "MatrixGameSolution",
     "PayoffMatrix",
@@ -182,8 +183,41 @@ def certify(
 # --------------------------------------------------------------------------- results
 
 
+class CertifiedResult(SolverResult):
+    """A solver result judged by its :class:`Certificate`, not by the solver's word:
+    ``success`` is ``certificate.passed``; ``message`` gives both bounds and the gap."""
+
+    certificate: Certificate
+    status: str
+    tables: GameTables
+    bob_strategy: NDArray[np.float64]
+    #: Bob's support threshold of :meth:`bob_support` (the solver's round-off on zeros).
+    support_atol: float = SUPPORT_ATOL
+
+    @property
+    def success(self) -> bool:  # type: ignore[override]
+        return self.certificate.passed
+
+    @property
+    def message(self) -> str:  # type: ignore[override]
+        c = self.certificate
+        verdict = "certified" if c.passed else "NOT certified"
+        return (
+            f"{verdict}: Bob guarantees {c.bob_guarantee:.9g}, Eve {c.eve_guarantee:.9g}; "
+            f"duality gap {c.duality_gap:.1e}, largest deviation gain "
+            f"{c.max_deviation_gain:.1e}, tolerance {c.tolerance:.0e} (solver status {self.status})"
+        )
+
+    def bob_support(self, atol: float | None = None) -> dict[str, float]:
+        """``{"1,2,1": probability}`` over the policies played with probability ``> atol``
+        (default :attr:`support_atol`)."""
+        return mixture_support(
+            self.tables, self.bob_strategy, self.support_atol if atol is None else atol
+        )
+
+
 @dataclass(frozen=True, eq=False)
-class Equilibrium(SolverResult):
+class Equilibrium(CertifiedResult):
     """A certified equilibrium of a :class:`~goeformal.game.TimingGame`.
 
     Attributes
@@ -217,24 +251,6 @@ class Equilibrium(SolverResult):
     solver: str
     status: str
     eve_mixture: dict[int, float] | None = field(default=None)
-
-    @property
-    def success(self) -> bool:  # type: ignore[override]
-        """The certificate passed (duality gap and every deviation gain within tolerance)."""
-        return self.certificate.passed
-
-    @property
-    def message(self) -> str:  # type: ignore[override]
-        c = self.certificate
-        verdict = "certified" if c.passed else "NOT certified"
-        return (
-            f"{verdict}: duality gap {c.duality_gap:.1e}, largest deviation gain "
-            f"{c.max_deviation_gain:.1e}, tolerance {c.tolerance:.0e} (solver status {self.status})"
-        )
-
-    def bob_support(self, atol: float = SUPPORT_ATOL) -> dict[str, float]:
-        """``{"1,2,1": probability}`` over the policies played with probability ``> atol``."""
-        return mixture_support(self.tables, self.bob_strategy, atol)
 
 
 @dataclass(frozen=True, eq=False)

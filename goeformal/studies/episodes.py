@@ -428,6 +428,14 @@ def _summarise(
     return rows
 
 
+def _sweep(
+    configs: list[Config], n_episodes: int, seed: int, **options: object
+) -> list[dict]:
+    """Run the episodes of ``configs`` and summarise them (Figs. 4–7)."""
+    res = run_episodes(configs, n_episodes, seed, **options)  # type: ignore[arg-type]
+    return _summarise(configs, res, n_episodes)
+
+
 def figure2_table(
     thetas: Sequence[float] = THETAS,
     betas: Sequence[float] = BETAS,
@@ -500,9 +508,8 @@ def grid_table(
         Config(replace(base, theta=th, beta=b), policy=pol, n_steps=n_steps)
         for pol in policies for th in thetas for b in betas
     ]
-    res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,
-                       scheduler=scheduler, progress=progress)
-    return _summarise(configs, res, n_episodes)
+    return _sweep(configs, n_episodes, seed, jobs=jobs, backend=backend, scheduler=scheduler,
+                  progress=progress)
 
 
 def fig7_table(
@@ -521,9 +528,8 @@ def fig7_table(
     _check_base(base)
     configs = [Config(replace(base, D=d), policy=pol, n_steps=n_steps)
                for d in delays for pol in ("pp", "mpi", "ade")]
-    res = run_episodes(configs, n_episodes, seed, jobs=jobs, backend=backend,
-                       scheduler=scheduler, progress=progress)
-    return _summarise(configs, res, n_episodes)
+    return _sweep(configs, n_episodes, seed, jobs=jobs, backend=backend, scheduler=scheduler,
+                  progress=progress)
 
 
 def setting_dict(st: Setting) -> dict:

@@ -18,7 +18,6 @@ from goeformal.game import (
     DEFAULT_MAX_ENTRIES,
     Chooser,
     GameTables,
-    LPSolver,
     TimingGame,
     entropy_guarantee,
     evaluate_history_dependent,
@@ -30,6 +29,7 @@ from goeformal.game import (
     solve_equilibrium,
     solve_explicit,
 )
+from goeformal.game.lp import LPSolver
 from goeformal.scheduling import (
     DEFAULT_GAMMA,
     Baselines,
