@@ -9,6 +9,7 @@ non-zero with a one-line ``error: ...`` message on bad input, naming the option 
 from __future__ import annotations
 
 import json
+import signal
 import sys
 from contextlib import contextmanager
 from enum import StrEnum
@@ -41,17 +42,13 @@ BackendOpt = StrEnum("BackendOpt", {"local": "local", "dask": "dask"})
 
 States = Annotated[int, typer.Option("--states", help="|S| of the paper's chain.")]
 Theta = Annotated[float, typer.Option("--theta", help="Density decay θ > 0.")]
-ThetaReadingOpt = Annotated[
-    Reading, typer.Option("--theta-reading", help="Exponent 1/θ (default, the paper's "
-                          "figures) or θ as printed (erratum 9).")
-]
+ThetaReadingOpt = Annotated[Reading, typer.Option(
+    "--theta-reading", help="Exponent 1/θ (default, the paper's figures) or θ (erratum 9).")]
 Beta = Annotated[float, typer.Option("--beta", help="Pull cost β >= 0.")]
 Gamma = Annotated[float, typer.Option("--gamma", help="Discount 0 <= γ < 1.")]
 Tmax = Annotated[int, typer.Option("--tmax", help="Largest interval T_max >= 1.")]
-ChainPath = Annotated[
-    Path | None,
-    typer.Option("--chain", help="Your own chain: JSON {'P': rows, 'mu0': ...} or .npy matrix."),
-]
+ChainPath = Annotated[Path | None, typer.Option(
+    "--chain", help="Your own chain: JSON {'P': rows, 'mu0': ...} or .npy matrix.")]
 DOpt = Annotated[int, typer.Option("--D", help="Eve's delay D >= 0.")]
 SmootherArg = Annotated[SmootherOpt, typer.Option(help="Eve's smoother.")]
 EveArg = Annotated[EveOpt, typer.Option(help="Eve's model of ADE.")]
@@ -157,39 +154,44 @@ def game(
 
 @contextmanager
 def _progress(enabled: bool):
-    if not enabled:
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    """A rich progress bar on stderr, started by the first report (not before validation)."""
+    from contextlib import ExitStack
 
-    with Progress(TextColumn("{task.description}"), BarColumn(),
-                  TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                  console=Console(stderr=True)) as p:
-        task = p.add_task("episodes", total=None)
-        yield lambda done, total: p.update(task, completed=done, total=total)
+    with ExitStack() as stack:
+        bar: list = []
+
+        def report(done: int, total: int) -> None:
+            if not bar:
+                from rich.console import Console
+                from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+                cols = (BarColumn(), TextColumn("{task.completed}/{task.total}"))
+                p = stack.enter_context(Progress(TextColumn("episodes"), *cols,
+                                                 TimeElapsedColumn(), console=Console(stderr=True)))
+                bar.extend([p, p.add_task("episodes", total=total)])
+            bar[0].update(bar[1], completed=done, total=total)
+
+        yield report if enabled else None
 
 
-def _reproduce(figures: tuple[str, ...], name: str, *, quick: bool, out: Path, jobs: int,
-               seed: int, theta_reading: Reading, gamma: float, eve: EveOpt,
-               smoother: SmootherOpt, backend: BackendOpt, scheduler: str | None,
-               chain: Path | None, json_out: bool) -> None:
+def _reproduce(figures: tuple[str, ...], name: str, **o: Any) -> None:
     from goeformal.studies import Setting, reproduce
 
-    base = Setting(theta_reading=theta_reading.value, gamma=gamma, eve=eve.value,
-                   smoother=smoother.value, chain=None if chain is None else str(chain))
-    with _progress(not json_out) as bar:
-        res = reproduce(out, quick=quick, jobs=jobs, backend=backend.value,
-                        scheduler=scheduler, figures=figures, seed=seed, base=base,
-                        progress=bar, should_stop=_HANDLER[0].should_stop, name=name)
-    if json_out:
-        _emit(res.summary, True)
-    else:
-        print(f"wrote {len(res.figures)} figures and their tables to {out}/ in "
-              f"{res.wall_time_s:.1f} s", file=sys.stderr)
+    chain = None if o["chain"] is None else str(o["chain"])
+    base = Setting(theta_reading=o["theta_reading"].value, gamma=o["gamma"],
+                   eve=o["eve"].value, smoother=o["smoother"].value, chain=chain)
+    handler = signal.getsignal(signal.SIGINT)  # main's Ctrl-C count, polled by the study
+    stop = handler.should_stop if isinstance(handler, Interrupt) else None
+    with _progress(not o["json_out"]) as bar:
+        res = reproduce(o["out"], quick=o["quick"], jobs=o["jobs"], backend=o["backend"].value,
+                        scheduler=o["scheduler"], figures=figures, seed=o["seed"], base=base,
+                        progress=bar, should_stop=stop, name=name)
+    if o["json_out"]:
+        return _emit(res.summary, True)
+    print(f"wrote {len(res.figures)} figures and their tables to {o['out']}/ in "
+          f"{res.wall_time_s:.1f} s", file=sys.stderr)
 
 
-_HANDLER: list[Interrupt] = [Interrupt()]  # the SIGINT handler of the running call
 Quick = Annotated[bool, typer.Option("--quick", help="2 episodes x 100 steps (< 1 min).")]
 Out = Annotated[Path, typer.Option(help="Output folder.")]
 Jobs = Annotated[int, typer.Option(help="Worker processes.")]
@@ -227,28 +229,21 @@ def figure(
     _reproduce((opts.pop("which"),), f"figure{which}", **opts)
 
 
-# --------------------------------------------------------------------------- entry point
-
 #: Library argument -> CLI option, where the option is not ``--<argument>``.
 _OPTION_OF = {"n_states": "--states", "t_max": "--tmax", "n_steps": "--steps", "D": "--D",
               "path": "--chain", "P": "--chain", "mu0": "--chain", "figures": "WHICH"}
 
 
 def _error_line(exc: Exception, command: str | None) -> str:
+    """``error: --option: message`` when the refused argument is an option of the command."""
     msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    cmd = typer.main.get_command(app).commands.get(command or "")  # type: ignore[attr-defined]
+    options = {o for p in getattr(cmd, "params", ()) for o in getattr(p, "opts", ())}
     if isinstance(exc, InvalidArgument):
-        arg = exc.argument
-        option = _OPTION_OF.get(arg, "--" + arg.replace("_", "-"))
-        if option in _options(command):
+        option = _OPTION_OF.get(exc.argument, "--" + exc.argument.replace("_", "-"))
+        if option in options | {"WHICH"}:
             return f"error: {option}: {msg}"
     return f"error: {msg}"
-
-
-def _options(command: str | None) -> set[str]:
-    cmd = typer.main.get_command(app).commands.get(command or "")  # type: ignore[attr-defined]
-    if cmd is None:
-        return set()
-    return {o for p in cmd.params for o in getattr(p, "opts", ())} | {"WHICH"}
 
 
 def _interrupted() -> int:
@@ -260,7 +255,6 @@ def main(argv: list[str] | None = None) -> int:
     """Console entry point; returns the exit status (130 after Ctrl-C)."""
     try:
         with handling_sigint() as handler:
-            _HANDLER[0] = handler
             return _main(argv, handler)
     except KeyboardInterrupt:  # a SIGINT after the command's own handling had finished
         return _interrupted()

@@ -42,7 +42,13 @@ from goeformal.game import (
     solve_matrix_game,
     stationary_chooser,
 )
-from goeformal.scheduling import TimingPolicy, pull_pattern
+from goeformal.scheduling import (
+    SchedulingProblem,
+    TimingPolicy,
+    best_periodic,
+    pull_pattern,
+    solve_mpi,
+)
 from goeformal.studies.game import benchmark, policy_index, pure_guarantees, scaling_study
 
 TOL = 1e-7
@@ -180,14 +186,34 @@ def test_size_guards():
 # --------------------------------------------------------------------------- exact tables
 
 
+def _per_step_transition_by_definition(P, sigma, T):
+    """The per-step HMM's transition matrix written from its definition, entry by entry:
+    hidden state ``z = x T + c``; from ``(x, 0)`` (a pull of ``x``) to ``(y, σ(x) - 1)``,
+    from ``(x, c > 0)`` to ``(y, c - 1)``, each with probability ``P[x, y]``."""
+    S = len(P)
+    A = np.zeros((S * T, S * T))
+    for x in range(S):
+        for c in range(T):
+            nxt = sigma[x] - 1 if c == 0 else c - 1
+            for y in range(S):
+                A[x * T + c, y * T + nxt] = P[x][y]
+    return A
+
+
 def test_transitions_match_per_step_hmm():
     rng = np.random.default_rng(3)
-    src = MarkovSource(random_ergodic(3, rng))
-    pols = np.array([[1, 3, 2], [3, 3, 1], [2, 1, 1]])
+    P = random_ergodic(3, rng)
+    P[0, 2] = 0.0  # a zero entry: it must stay a zero transition
+    P /= P.sum(axis=1, keepdims=True)
+    src = MarkovSource(P)
+    pols = np.array([[1, 3, 2], [3, 3, 1], [2, 1, 1], [1, 1, 1]])
     A = per_step_transitions(np.asarray(src.P), pols, 3)
     for b, sig in enumerate(pols):
+        ref = _per_step_transition_by_definition(src.P.tolist(), [int(v) for v in sig], 3)
+        np.testing.assert_allclose(A[b], ref, rtol=0, atol=1e-15)
         hmm = per_step_hmm(EveModel(src, TimingPolicy(sig, 3)))
-        np.testing.assert_array_equal(A[b], hmm.transition)
+        np.testing.assert_allclose(hmm.transition, ref, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(hmm.transition.sum(axis=1), 1.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -370,7 +396,8 @@ def test_matrix_game_known_values():
 def test_paper_equality_form_fails_on_a_game_instance():
     # Erratum 5: M'^T x = 1 asks every Eve rule to be a best response at once, which
     # needs a flat joint law at every information set, impossible for a non-uniform mu0
-    g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), horizon=3, D=0, beta=0.2, epsilon=0.5, t_max=2)
+    g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), horizon=3, D=0, beta=0.2,
+                   epsilon=0.5, t_max=2)
     M = payoff_matrix(game_tables(g)).matrix
     ok = solve_matrix_game(M)
     eq = solve_matrix_game(M, form="paper-equality")
@@ -397,7 +424,8 @@ def test_solves_do_not_pollute_stdout():
     code = (
         "from goeformal.chains import MarkovSource\n"
         "from goeformal.game import TimingGame, solve_equilibrium\n"
-        "g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), 3, 0, 0.5, 1.0, 2)\n"
+        "g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), horizon=3, D=0, beta=0.5,"
+        " epsilon=1.0, t_max=2)\n"
         "solve_equilibrium(g, method='explicit'); solve_equilibrium(g)\n"
         "print('ONLY')\n"
     )
@@ -454,7 +482,21 @@ def test_entropy_payoff_is_concave(a, b, lam):
 # --------------------------------------------------------------------------- benchmark & study
 
 
-def test_benchmark_is_json_ready_and_consistent():
+def _stationary(sigma):
+    """σ as a history-dependent chooser: the next interval is σ of the last pulled state."""
+    return lambda times, states: int(sigma[states[-1]])
+
+
+def _guarantee_by_enumeration(game, chooser):
+    """What ``chooser`` guarantees against Eve's exact best response, from all |S|^N
+    paths (:func:`_brute_force_history`: its own stepper, its own joint laws)."""
+    R, eve = _brute_force_history(game, chooser)
+    return R - game.epsilon * eve
+
+
+def test_benchmark_guarantees_match_enumeration():
+    # Oracle: every scheduler's guarantee recomputed by enumerating the state paths in this
+    # file, not with game_tables / pure_guarantees / evaluate_history_dependent.
     g = _game(2, 3, 3, 1, 0.2, 0.4, np.random.default_rng(12))
 
     def ade_like(times, states):
@@ -465,21 +507,35 @@ def test_benchmark_is_json_ready_and_consistent():
     for key in ("value", "bob_strategy", "certificate", "gaps", "ratios"):
         assert key in out
     assert set(out["gaps"]) == {"mpi", "pp", "best_pure", "ade"}
-    tab = game_tables(g)
-    assert out["value"] == pytest.approx(solve_explicit(tab).value, abs=TOL)
-    pure = pure_guarantees(tab)
-    assert out["gaps"]["best_pure"] == pytest.approx(out["value"] - pure.max(), abs=1e-12)
+    T = g.t_max
+    every = {sig: _guarantee_by_enumeration(g, _stationary(sig))
+             for sig in itertools.product(range(1, T + 1), repeat=g.n_states)}
+    best_sig = max(every, key=every.__getitem__)
+    prob = SchedulingProblem(g.source, beta=g.beta, t_max=T)
+    expected = {
+        "mpi": tuple(int(v) for v in solve_mpi(prob).policy.sigma),
+        "pp": tuple(int(v) for v in best_periodic(prob)[0].sigma),
+    }
+    for k, sig in expected.items():
+        assert out["policies"][k] == ",".join(map(str, sig))
+        assert out["guaranteed"][k] == pytest.approx(every[sig], abs=1e-12)
+    assert out["guaranteed"]["best_pure"] == pytest.approx(every[best_sig], abs=1e-12)
+    assert every[tuple(int(v) for v in out["policies"]["best_pure"].split(","))] == (
+        pytest.approx(every[best_sig], abs=1e-12))
+    assert out["guaranteed"]["ade"] == pytest.approx(
+        _guarantee_by_enumeration(g, ade_like), abs=1e-12)
+    # the value: another LP form than benchmark's default, and it brackets every pure σ
+    assert out["game"]["method"] == "compact"
+    assert out["value"] == pytest.approx(solve_explicit(game_tables(g)).value, abs=TOL)
+    assert out["value"] >= max(every.values()) - TOL
+    for k, gv in out["guaranteed"].items():
+        assert out["gaps"][k] == pytest.approx(out["value"] - gv, abs=1e-12)
     for k in ("mpi", "pp", "best_pure"):
         assert out["gaps"][k] >= -TOL
-    assert out["gaps"]["ade"] == pytest.approx(
-        out["value"] - evaluate_history_dependent(g, ade_like).guaranteed_payoff, abs=1e-12
-    )
-    i = policy_index([int(v) for v in out["policies"]["mpi"].split(",")], 3)
-    assert out["guaranteed"]["mpi"] == pytest.approx(pure[i], abs=1e-12)
     assert out["certificate"]["max_deviation_gain"] <= TOL
     assert sum(out["bob_strategy"].values()) == pytest.approx(1.0, abs=1e-9)
     if out["value"] > 0:
-        assert out["ratios"]["best_pure"] == pytest.approx(pure.max() / out["value"])
+        assert out["ratios"]["best_pure"] == pytest.approx(every[best_sig] / out["value"])
     else:
         assert out["ratios"]["best_pure"] is None
     assert benchmark(g)["gaps"]["ade"] is None
@@ -494,7 +550,23 @@ def test_policy_index_matches_enumeration():
 def test_scaling_study_writes_table_and_plot(tmp_path):
     pytest.importorskip("matplotlib")
     rows = scaling_study(tmp_path, n_states=(2, 3), t_max=(2,), horizon=3, D=1)
-    assert [r["n_policies"] for r in rows] == [4, 8]
+    assert [(r["n_states"], r["t_max"]) for r in rows] == [(2, 2), (3, 2)]
+    for r in rows:
+        # the sizes against an actual count: Bob's distinct policies, and Eve's information
+        # sets (patterns of positive probability at each step) from all |S|^N paths
+        S, T = r["n_states"], r["t_max"]
+        g = TimingGame(MarkovSource(random_ergodic(S, S)), horizon=3, D=1, beta=0.6,
+                       epsilon=0.5, t_max=T)
+        policies = {tuple(int(v) for v in sig) for sig in g.policies()}
+        assert policies == set(itertools.product(range(1, T + 1), repeat=S))
+        assert r["n_policies"] == r["explicit_rows"] == len(policies)
+        seen = [set() for _ in range(g.horizon)]
+        for sig in policies:
+            for t, d in enumerate(_brute_force(g, sig)[1]):
+                seen[t] |= {o for o, v in d.items() if v.sum() > 0}
+        K = sum(len(o) for o in seen)
+        assert r["n_observations"] == K
+        assert r["explicit_cols_log10"] == pytest.approx(K * np.log10(S))
     for ext in ("csv", "png", "pdf"):
         assert (tmp_path / f"game_scaling.{ext}").stat().st_size > 0
     for r in rows:
