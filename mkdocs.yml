@@ -51,15 +51,23 @@ nav:
   - Reproduction: reproduction.md
   - The timing game: game.md
   - Performance: performance.md
+  - Architecture: architecture.md
   - API reference:
       - Overview: api/index.md
       - goeformal.chains: api/chains.md
       - goeformal.scheduling: api/scheduling.md
       - goeformal.eavesdropping: api/eavesdropping.md
       - goeformal.countermeasures: api/countermeasures.md
-      - goeformal.experiments: api/experiments.md
       - goeformal.game: api/game.md
-      - goeformal.plots: api/plots.md
+      - goeformal.errors: api/errors.md
+      - goeformal.studies:
+          - Overview: api/studies/index.md
+          - goeformal.studies.episodes: api/studies/episodes.md
+          - goeformal.studies.reproduce: api/studies/reproduce.md
+          - goeformal.studies.game: api/studies/game.md
+          - goeformal.studies.plots: api/studies/plots.md
+          - goeformal.studies.reports: api/studies/reports.md
+          - goeformal.studies.files: api/studies/files.md
       - goeformal.cli: api/cli.md
 
 markdown_extensions:

@@ -6,8 +6,8 @@ file only uses its public API (``TimingGame``, ``game_tables``, ``payoff_matrix_
 enumeration written here, its two LPs with each other and with Bob's and Eve's
 guarantees recomputed here from those tables.
 
-The LP checks solve two LPs per example (~40 ms), so they run a fifth of the profile's
-examples (200 under ``ci``).
+The LP check solves two LPs per example; it runs the profile's examples like every other
+check (1000 under ``ci``): TIME_PLACEHOLDER
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from goeformal.chains import MarkovSource
@@ -25,9 +25,6 @@ from goeformal.chains import MarkovSource
 from . import strategies as gs
 
 game = pytest.importorskip("goeformal.game")
-
-LP_EXAMPLES = max(50, settings.default.max_examples // 5)
-
 
 @st.composite
 def games(draw, n_max: int = 3, horizon_max: int = 4, D_max: int = 2):
@@ -114,7 +111,8 @@ def strategy_counts(g):
     assert rows == g.t_max**g.n_states
     assert cols == g.n_states ** sum(tab.counts)
     for t, K in enumerate(tab.counts):
-        assert 1 <= K <= 2 ** g.observation_end(t)
+        end = min(t + g.D, g.horizon - 1)  # the last step Eve sees before guessing s(t)
+        assert 1 <= K <= 2**end
 
 
 @given(GAMES)
@@ -155,7 +153,6 @@ def equilibrium(g):
     assert co.value <= float(np.max(tab.reward)) + 1e-6
 
 
-@settings(max_examples=LP_EXAMPLES)
 @given(LP_GAMES)
 def test_equilibrium_certified_and_lps_agree(g):
     """Dantzig's explicit LP and the compact LP give the same value; each equilibrium's

@@ -8,7 +8,7 @@ implementations to the property, and the ``@given`` test.
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import assume, given
+from hypothesis import assume, event, given
 from hypothesis import strategies as st
 
 from . import properties as pr
@@ -124,15 +124,58 @@ def test_mean_leakage_nonnegative_from_stationary(args):
     mean_leakage(args)
 
 
-def paper_epochs(case, **impl):
-    pr.prop_paper_exact_when_silence_uninformative(case.model, case.pulls, **impl)
+@st.composite
+def silent_tail_cases(draw, general_share: int = 20):
+    """``(case, pulls)`` for the paper-smoother claim, aimed at its real content: a pattern
+    that ends with ``ℓ >= 1`` silent steps after its last pull ``t_K``, a silence that is
+    uninformative. From a drawn case (half of them with ``σ >= 2`` everywhere, so that
+    every pull qualifies), one of its pulls ``t_K`` where every state of ``supp f_K``
+    (exact filter, computed here) has ``σ(s) >= 2`` is drawn, the pattern is cut there and
+    ``ℓ < min σ(supp f_K)`` silent steps are appended (certain given ``y(0..t_K)``, so the
+    pattern has positive probability). A case with no such pull is rejected (``assume``).
+    One draw in about ``general_share`` keeps the case's own pattern instead (most end
+    with a pull, some with an informative silence), so that those stay covered."""
+    sigma_min = draw(st.sampled_from([1, 2]))
+    case = draw(gs.eve_cases(paths_limit=1000, sigma_min=sigma_min))
+    y = case.pulls
+    # a middle value: hypothesis draws the bounds of a range more often than 1 in 20
+    if draw(st.integers(0, general_share - 1)) == general_share // 2:
+        return case, y
+    P, mu0, sig = case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma)
+    options = []
+    for tK in np.flatnonzero(y):
+        fK, _ = pr.exact_posteriors(P, mu0, sig, y[: tK + 1])
+        m = int(sig[fK[tK] > 0].min())
+        if m >= 2:
+            options.append((int(tK), m))
+    assume(options)
+    tK, m = draw(st.sampled_from(options))
+    ell = draw(st.integers(1, m - 1))
+    return case, np.concatenate([y[: tK + 1], np.zeros(ell, dtype=bool)])
 
 
-@given(CASES)
-def test_paper_exact_when_silence_uninformative(case):
+PAPER_SILENT = silent_tail_cases()
+
+
+def paper_epochs(args, **impl):
+    case, y = args
+    P, mu0, sig = case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma)
+    if y[-1]:
+        event("pattern ends with a pull (b_K = 1: trivially exact)")
+    elif pr.silence_is_uninformative(P, mu0, sig, y):
+        event("real claim: silence after t_K, uninformative")
+    else:
+        event("informative silence (rejected by the property)")
+    pr.prop_paper_exact_when_silence_uninformative(case.model, y, **impl)
+
+
+@given(PAPER_SILENT)
+def test_paper_exact_when_silence_uninformative(args):
     """The paper's recursion is exact at the pull epochs when the silence since the last
-    pull says nothing (erratum 4 is then harmless)."""
-    paper_epochs(case)
+    pull says nothing (erratum 4 is then harmless). The strategy
+    (:func:`silent_tail_cases`) aims at patterns that end with an uninformative silence:
+    under the ``ci`` profile (1000 examples, derandomized) SHARE_PLACEHOLDER"""
+    paper_epochs(args)
 
 
 IID = gs.eve_cases(gs.iid_chains(), n_min=4, n_max=8, paths_limit=20_000)

@@ -176,7 +176,7 @@ def test_theorem2_counterexample_exists():
     """A recurrent (periodic) chain with μ0 != μ on which PP leaks forever."""
     strategy, condition = search.SEARCHES["theorem2_periodic"]
     case = search.find_example(strategy, condition, shrink=False)
-    assert np.abs(np.asarray(case.mu0) - case.source.stationary).max() > 0
+    assert np.abs(np.asarray(case.mu0) - gs.stationary_of(case.chain)).max() > 0
     masses = pr.cyclic_masses(case.chain.labels, case.mu0)
     assert np.abs(masses - 1 / case.chain.period).max() > 0  # unbalanced, as 2(c) says
     print("Theorem 2 counterexample:", case)

@@ -53,9 +53,9 @@ def report_paper_pp(args) -> None:
     y = np.arange(n0 + 2 * T) % T == 0
     print("  P =", _fmt(case.chain.P).replace("\n", "\n      "))
     print("  μ0 =", _fmt(case.mu0), " μ =", _fmt(src.stationary), f" T = {T}  D = {D}")
-    for method in ("exact", "paper"):
-        L = ev.leakage_trace(model, y, D, method=method).leakage[n0:]
-        print(f"  {method:5s} L_E(n; D), n = {n0}..{n0 + 2 * T - 1}:", _fmt(L))
+    for smoother in ("exact", "paper"):
+        L = ev.leakage_trace(model, y, D, smoother=smoother).leakage[n0:]
+        print(f"  {smoother:5s} L_E(n; D), n = {n0}..{n0 + 2 * T - 1}:", _fmt(L))
 
 
 def report_negative(args) -> None:

@@ -14,7 +14,10 @@ The references the properties compare against are written here from the definiti
   paths consistent with the pulls;
 * :func:`blind_laws`: ``μ0 P^m``;
 * :func:`fannes_audenaert`: the sharp continuity bound of the entropy;
-* :func:`cesaro_law`: the long-run (Cesàro) law of a finite chain from a start;
+* :func:`cesaro_law`: the long-run (Cesàro) law of a finite chain from a start, and
+  :func:`long_run_entropy`, ``H(μ)`` of it (the leakage's normaliser);
+* :func:`per_step_posteriors`: forward–backward on the per-step HMM ``z = (s, c)`` built
+  here from ``P`` and ``σ`` (``proofs/per_step_hmm.md``);
 * :func:`per_step_chain`, :func:`cesaro_average`, :func:`discounted_from_start`,
   :func:`bellman_residual`: Bob's MDP as a plain Markov reward chain over ``(s, Δ)``.
 """
@@ -26,6 +29,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+from hypothesis import assume
 
 import goeformal.eavesdropping as ev
 import goeformal.scheduling as sch
@@ -203,6 +207,55 @@ def cesaro_average(M: np.ndarray, x0: np.ndarray, r: np.ndarray) -> float:
     return float(cesaro_law(M, x0) @ r)
 
 
+def long_run_entropy(P: np.ndarray, mu0: np.ndarray) -> float:
+    """``H(μ)`` in bits, ``μ`` the long-run law of the chain from ``μ0`` (the stationary law
+    when it is unique): the normaliser of the leakage, computed here."""
+    return entropy2(cesaro_law(np.asarray(P, dtype=float), np.asarray(mu0, dtype=float)))
+
+
+def per_step_posteriors(P, mu0, sigma, pulls, D: int) -> list[np.ndarray]:
+    """For every ``n``: ``Pr(s(n - d) = . | y(0..n))`` for ``d = 0..min(D, n)`` (rows), by
+    forward–backward on the per-step HMM written here from the definition
+    (``proofs/per_step_hmm.md``): hidden ``z = (s, c)``, ``c`` the steps until Bob's next
+    pull; ``c(0) = 0``, ``s(0) ~ μ0``; ``(x, c) -> (x', c')`` with probability ``P[x, x']``
+    and ``c' = σ(x) - 1`` if ``c = 0`` else ``c - 1``; ``y(t) = [c(t) = 0]``. Raises
+    ``AssertionError`` if the pattern has probability 0."""
+    P = np.asarray(P, dtype=float)
+    S = P.shape[0]
+    T = int(max(sigma))
+    Z = S * T
+    A = np.zeros((Z, Z))
+    for x in range(S):
+        for c in range(T):
+            c2 = int(sigma[x]) - 1 if c == 0 else c - 1
+            A[x * T + c, np.arange(S) * T + c2] = P[x]
+    pull_now = (np.arange(Z) % T) == 0
+    y = np.asarray(pulls, dtype=bool)
+    emit = [pull_now if v else ~pull_now for v in y]
+    alpha = np.zeros(Z)
+    alpha[np.arange(S) * T] = mu0
+    alphas = []
+    out = []
+    for n in range(y.size):
+        if n:
+            alpha = alpha @ A
+        alpha = alpha * emit[n]
+        total = alpha.sum()
+        assert total > 0, f"the pattern {y[: n + 1].astype(int).tolist()} has probability 0"
+        alpha = alpha / total
+        alphas.append(alpha)
+        beta = np.ones(Z)
+        rows = []
+        for m in range(n, max(n - D, 0) - 1, -1):
+            if m < n:
+                beta = A @ (emit[m + 1] * beta)
+                beta = beta / beta.max()
+            g = (alphas[m] * beta).reshape(S, T).sum(axis=1)
+            rows.append(g / g.sum())
+        out.append(np.array(rows))
+    return out
+
+
 def _start(index, mu0) -> np.ndarray:
     x0 = np.zeros(len(index))
     for s, p in enumerate(mu0):
@@ -271,7 +324,7 @@ def prop_pp_blind(
         err = float(np.abs(bel - want).max())
         assert err <= ATOL, f"n={step}: PP belief differs from μ0 P^(n-d) by {err:.3g}"
     L = trace(model, y, D).leakage
-    h = source.stationary_entropy
+    h = long_run_entropy(source.P, source.mu0)
     for step in range(n + 1):
         want = leakage_of(laws[[step - d for d in range(min(D, step) + 1)]], h)
         assert abs(L[step] - want) <= leak_tol(h), f"n={step}: L={L[step]!r} != blind {want!r}"
@@ -406,7 +459,7 @@ def prop_periodic_dichotomy(
     every cyclic class (proofs/theorem2_periodic_polling.md, Theorem 2(c))."""
     d = max(labels) + 1
     D = d - 1
-    mu = source.stationary
+    mu = cesaro_law(source.P, source.mu0)
     N, L_inf = periodic_limit_leakage(source.P, source.mu0, labels, mu)
     policy = periodic(period, source.n_states, period)
     y = np.arange(N + 1) % period == 0
@@ -466,7 +519,13 @@ def prop_per_step_hmm_exact(
 ) -> None:
     """Forward–backward on the per-step HMM gives the exact posteriors and likelihood."""
     want, like = exact_posteriors(model.source.P, model.source.mu0, model.policy.sigma, pulls)
-    post, loglik = fb(builder(model), pulls)
+    try:
+        post, loglik = fb(builder(model), pulls)
+    except ev.ImpossibleObservationError as exc:
+        post, loglik, refusal = None, None, str(exc)
+    assert post is not None, (
+        f"per-step HMM refuses a pattern of probability {like!r}: {refusal}"
+    )
     err = float(np.abs(post - want).max())
     assert err <= ATOL, f"per-step HMM off the exact posteriors by {err:.3g}"
     assert abs(loglik - math.log(like)) <= 1e-8 * max(1.0, abs(math.log(like)))
@@ -523,9 +582,9 @@ def prop_leakage_exact_and_in_range(model, pulls, D: int, *, trace=ev.leakage_tr
     """``L_E(n; D)`` at every ``n`` is the definition (max over the window of delays of the
     posteriors given the pulls *up to n*), and lies in ``[1 - log2|S| / H(μ), 1]``."""
     L = trace(model, pulls, D).leakage
-    h = model.mu_entropy
-    lo = 1.0 - math.log2(model.n_states) / h
     P, mu0, sig = model.source.P, model.source.mu0, model.policy.sigma
+    h = long_run_entropy(P, mu0)
+    lo = 1.0 - math.log2(model.n_states) / h
     for n in range(len(pulls)):
         want = exact_leakage(P, mu0, sig, pulls[: n + 1], D, h)
         assert abs(L[n] - want) <= leak_tol(h), f"n={n}: L={L[n]!r} != definition {want!r}"
@@ -533,17 +592,30 @@ def prop_leakage_exact_and_in_range(model, pulls, D: int, *, trace=ev.leakage_tr
 
 
 def prop_long_trace_matches_per_step_hmm(
-    model, pulls, D: int, *, trace: Callable = ev.leakage_trace
+    model,
+    pulls,
+    D: int,
+    *,
+    trace: Callable = ev.leakage_trace,
+    tracker: type = ev.EveTracker,
 ) -> None:
-    """On long patterns (where the streaming tracker prunes old epochs), ``L_E(n; D)`` at
-    every ``n`` equals the leakage of forward–backward on the per-step HMM run on the
-    prefix ``y(0..n)`` (exact by ``proofs/per_step_hmm.md``)."""
-    L = trace(model, pulls, D).leakage
-    hmm = ev.per_step_hmm(model)
-    h = model.mu_entropy
+    """On long patterns (where the streaming tracker prunes old epochs), at every ``n`` the
+    tracker's beliefs ``φ_E(n; d)``, ``d <= min(D, n)``, and ``L_E(n; D)`` equal those of
+    forward–backward on the per-step HMM run on the prefix ``y(0..n)``
+    (:func:`per_step_posteriors`, exact by ``proofs/per_step_hmm.md``)."""
+    P, mu0, sig = model.source.P, model.source.mu0, model.policy.sigma
+    ref = per_step_posteriors(P, mu0, sig, pulls, D)
+    t = tracker(model, D)
     for n in range(len(pulls)):
-        post, _ = ev.per_step_forward_backward(hmm, pulls[: n + 1])
-        want = leakage_of(post[[n - d for d in range(min(D, n) + 1)]], h)
+        if n:
+            t.observe(bool(pulls[n]))
+        bel = np.asarray(t.beliefs())
+        ok = bel.shape == ref[n].shape and bool(np.all(np.abs(bel - ref[n]) <= ATOL))
+        assert ok, f"n={n}: tracker beliefs {bel.tolist()} != per-step HMM {ref[n].tolist()}"
+    L = trace(model, pulls, D).leakage
+    h = long_run_entropy(P, mu0)
+    for n in range(len(pulls)):
+        want = leakage_of(ref[n], h)
         assert abs(L[n] - want) <= leak_tol(h), f"n={n}: L={L[n]!r} != per-step HMM {want!r}"
 
 
@@ -559,20 +631,28 @@ def prop_mean_leakage_nonnegative_from_stationary(
     assert dist.mean >= -tol, f"mean leakage {dist.mean!r} < 0 from the stationary law"
 
 
+def silence_is_uninformative(P, mu0, sigma, pulls) -> bool:
+    """``[σ(s) > n - t_K]`` is constant on the support of the filter at the last pull
+    ``t_K`` (computed here): the silence since ``t_K`` says nothing about ``s(t_K)``."""
+    y = np.asarray(pulls, dtype=bool)
+    n = y.size - 1
+    tK = int(np.flatnonzero(y)[-1])
+    fK, _ = exact_posteriors(P, mu0, sigma, y[: tK + 1])
+    silence = np.asarray(sigma)[fK[tK] > 0] > n - tK
+    return bool(silence.all() or not silence.any())
+
+
 def prop_paper_exact_when_silence_uninformative(
     model, pulls, *, smoother: Callable = ev.smooth
 ) -> None:
     """``smoother="paper"`` is exact at the pull epochs whenever the silence since the last
     pull is uninformative, i.e. ``[σ(s) > n - t_K]`` is constant on the support of the
-    filter at ``t_K`` (then the uniform ``b_K`` is the exact one up to a constant)."""
+    filter at ``t_K`` (then the uniform ``b_K`` is the exact one up to a constant).
+    Patterns with an informative silence are rejected (``assume``): the claim says
+    nothing about them (erratum 4 is about them)."""
     P, mu0, sig = model.source.P, model.source.mu0, model.policy.sigma
     y = np.asarray(pulls, dtype=bool)
-    n = y.size - 1
-    tK = int(np.flatnonzero(y)[-1])
-    fK, _ = exact_posteriors(P, mu0, sig, y[: tK + 1])
-    silence = sig[fK[tK] > 0] > n - tK
-    if not (silence.all() or not silence.any()):
-        return
+    assume(silence_is_uninformative(P, mu0, sig, y))
     want, _ = exact_posteriors(P, mu0, sig, y)
     got = np.asarray(smoother(model, y, smoother="paper").posteriors)
     epochs = np.flatnonzero(y)

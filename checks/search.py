@@ -56,7 +56,7 @@ def pp_leakage_does_not_vanish(case: PPCase) -> bool:
     return pr.pp_tail_leakage(case.source, case.period, 0, TAIL_START, window) >= 0.1
 
 
-def paper_pp_leaks_forever(args: tuple[PPCase, int], method: str = "paper") -> bool:
+def paper_pp_leaks_forever(args: tuple[PPCase, int], smoother: str = "paper") -> bool:
     """Under PP (T >= 2, D >= 1) on an ergodic chain the paper's equations keep
     ``L_E(n; D) > 1e-3`` at every ``n`` of ``[TAIL_START, TAIL_START + 2T)`` while the
     exact leakage is 0 (< 1e-9) there: the product bridge is not blind."""
@@ -66,7 +66,7 @@ def paper_pp_leaks_forever(args: tuple[PPCase, int], method: str = "paper") -> b
         return False
     model = ev.EveModel(case.source, sch.TimingPolicy.periodic(T, case.chain.n, T))
     y = np.arange(TAIL_START + 2 * T) % T == 0
-    lp = ev.leakage_trace(model, y, D, method=method).leakage[TAIL_START:]
+    lp = ev.leakage_trace(model, y, D, smoother=smoother).leakage[TAIL_START:]
     le = ev.leakage_trace(model, y, D).leakage[TAIL_START:]
     return bool(lp.min() > 1e-3 and np.abs(le).max() < 1e-9)
 

@@ -294,12 +294,14 @@ def eve_cases(
     mu0: str = "any",
     policy: str = "any",
     t_max_max: int = 4,
+    sigma_min: int = 1,
 ) -> EveCase:
     """A chain, ``μ0`` (``"any"`` or ``"stationary"``), a timing policy (``"any"``, or
     ``"periodic"``) and a state path of positive probability of length ``n + 1``, with
     ``n_min <= n`` and ``|S|^(n+1) <= paths_limit`` (so the brute-force oracle stays
     cheap; the cap wins over ``n_min``). The stationary
-    law of the chain from ``μ0`` is not a point mass (the leakage is defined)."""
+    law of the chain from ``μ0`` is not a point mass (the leakage is defined). ``σ`` takes
+    values in ``sigma_min..t_max`` (``sigma_min = 2``: Bob never pulls twice in a row)."""
     chain = draw(chains if chains is not None else any_chains())
     n_states = chain.n
     if mu0 == "stationary":
@@ -314,11 +316,13 @@ def eve_cases(
     # The leakage is undefined when the long-run law is a point mass (e.g. an absorbing
     # state reached from every start): such draws are rejected.
     assume(_has_entropy(chain, law))
-    T = draw(st.integers(1, t_max_max))
+    T = draw(st.integers(max(1, sigma_min), t_max_max))
     if policy == "periodic":
-        sigma = (draw(st.integers(1, T)),) * n_states
+        sigma = (draw(st.integers(sigma_min, T)),) * n_states
     else:
-        sigma = tuple(draw(st.lists(st.integers(1, T), min_size=n_states, max_size=n_states)))
+        sigma = tuple(
+            draw(st.lists(st.integers(sigma_min, T), min_size=n_states, max_size=n_states))
+        )
     n_cap = max(0, int(math.log(paths_limit) // math.log(n_states)) - 1)
     n = draw(st.integers(min(n_min, n_max, n_cap), min(n_max, n_cap)))
     P = chain.P

@@ -1,8 +1,9 @@
 """Every check can fail: each test runs a check's own runner on the check's own strategy
 with a deliberately broken implementation (passed in, or monkeypatched into goeformal),
-and asserts that hypothesis finds an input on which the property raises
-``AssertionError``. The existence checks are shown to come back empty where the claim
-is false (``NoSuchExample``).
+and asserts that hypothesis finds an input on which one of the intended properties fails
+its own ``assert`` (:func:`caught` says which, and prints it; an input that goeformal merely
+rejects, ``ValueError``/``InvalidArgument``, is no catch). The existence checks are shown
+to come back empty where the claim is false (``NoSuchExample``).
 
 The mutants are small and plausible: each is a bug one could write, or a reading of the
 paper that the code rejects (argmax for max, uniform b_K, the product bridge).
@@ -11,7 +12,10 @@ paper that the code rejects (argmax for max, uniform b_K, the product bridge).
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
+from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,26 +34,67 @@ from . import search
 
 BUDGET = 400
 
+_CHECKS_DIR = Path(__file__).resolve().parent
 
-def caught(strategy, runner, **impl):
-    """Find an example of ``strategy`` on which ``runner(example, **impl)`` fails: its
-    property raises ``AssertionError``, or goeformal rejects the input the mutant made
-    (``ValueError``, e.g. an impossible pattern). An ``assume`` rejection is no failure;
-    any other exception (a mistake in this file) propagates."""
 
+def _failing_property(exc: AssertionError) -> str | None:
+    """The ``checks/`` function whose own ``assert`` raised ``exc`` (the innermost frame of
+    its traceback), or ``None`` if the assertion came from elsewhere."""
+    tb = exc.__traceback__
+    last = None
+    while tb is not None:
+        last = tb.tb_frame
+        tb = tb.tb_next
+    if last is None or Path(last.f_code.co_filename).resolve().parent != _CHECKS_DIR:
+        return None
+    return last.f_code.co_name
+
+
+def caught(strategy, runner, *, by, **impl) -> str:
+    """Find an example of ``strategy`` on which ``runner(example, **impl)`` fails *by an
+    assertion of one of the properties* ``by`` (a property function or a tuple of them):
+    the ``assert`` that fires must be in that function's own body. Anything else is not a
+    catch and the search goes on: goeformal rejecting the input the mutant made
+    (``ValueError``, e.g. ``InvalidArgument`` or an impossible pattern), an
+    ``AssertionError`` raised outside the intended properties (e.g. by a reference refusing
+    a pattern of probability 0). An ``assume`` rejection is no failure; any other exception
+    (a mistake in this file) propagates. Returns the name of the catching property; if no
+    example is caught, fails listing what happened instead."""
+    wanted = {f.__code__.co_name for f in (by if isinstance(by, tuple) else (by,))}
     messages: list[str] = []
+    misses: Counter[str] = Counter()
 
     def fails(example) -> bool:
         try:
             runner(example, **impl)
-        except (AssertionError, ValueError) as exc:
-            messages.append(f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}")
-            return True
+        except AssertionError as exc:
+            name = _failing_property(exc)
+            if name in wanted:
+                messages.append(f"{name}: {str(exc).splitlines()[0][:200]}")
+                return True
+            misses[f"AssertionError outside {sorted(wanted)} (in {name})"] += 1
+        except ValueError as exc:  # InvalidArgument, ImpossibleObservationError, ...
+            misses[f"{type(exc).__name__} (input validation, not a catch)"] += 1
         return False
 
-    found = search.find_example(strategy, fails, budget=BUDGET, shrink=False)
-    print(f"caught ({messages[-1]}) on: {found}")
-    return found
+    try:
+        found = search.find_example(strategy, fails, budget=BUDGET, shrink=False)
+    except NoSuchExample:
+        pytest.fail(f"no property of {sorted(wanted)} caught the mutant; other outcomes: "
+                    f"{dict(misses) or 'none (every example passed)'}")
+    name = messages[-1].split(":")[0]
+    print(f"caught by {messages[-1]} on: {found} (non-catches before: {dict(misses)})")
+    return name
+
+
+def patch_leakage(monkeypatch, fn) -> None:
+    """Replace ``leakage_from_beliefs`` in every eavesdropping module that bound it (the
+    package re-exports it, so patching ``goeformal.eavesdropping`` alone changes nothing)."""
+    for mod in ("goeformal.eavesdropping", *(f"goeformal.eavesdropping.{m}" for m in
+                                             ("model", "tracker", "leakage", "oracles"))):
+        module = importlib.import_module(mod)
+        if hasattr(module, "leakage_from_beliefs"):
+            monkeypatch.setattr(module, "leakage_from_beliefs", fn)
 
 
 # --------------------------------------------------------------------------- smoothers
@@ -64,13 +109,13 @@ def _ignore_silence(self, ep, u):
 
 def test_smoother_that_ignores_the_silence_is_caught(monkeypatch):
     monkeypatch.setattr(ev.EveTracker, "_mask", _ignore_silence)
-    caught(cs.CASES, cs.smoother_exact)
-    caught(cs.CASES_D, cs.leakage_definition)
+    caught(cs.CASES, cs.smoother_exact, by=pr.prop_smoother_exact)
+    caught(cs.CASES_D, cs.leakage_definition, by=pr.prop_leakage_exact_and_in_range)
 
 
 def test_paper_method_is_not_the_exact_smoother():
     paper = lambda model, y: ev.smooth(model, y, smoother="paper")  # noqa: E731
-    caught(cs.CASES, cs.smoother_exact, smoother=paper)
+    caught(cs.CASES, cs.smoother_exact, by=pr.prop_smoother_exact, smoother=paper)
 
 
 def test_unnormalised_smoother_is_caught():
@@ -79,7 +124,12 @@ def test_unnormalised_smoother_is_caught():
             self.posteriors = res.posteriors * math.exp(res.loglik)
             self.loglik = res.loglik
 
-    caught(cs.CASES, cs.distributions, smoother=lambda m, y: Unnormalised(ev.smooth(m, y)))
+    caught(
+        cs.CASES,
+        cs.distributions,
+        by=pr.prop_posteriors_are_distributions,
+        smoother=lambda m, y: Unnormalised(ev.smooth(m, y)),
+    )
 
 
 def test_oracle_that_forgets_mu0_is_caught():
@@ -88,7 +138,7 @@ def test_oracle_that_forgets_mu0_is_caught():
         src = model.source.with_mu0(np.full(n, 1.0 / n))
         return ev.brute_force_posteriors(ev.EveModel(src, model.policy), y)
 
-    caught(cs.CASES, cs.oracle_exact, oracle=uniform_start)
+    caught(cs.CASES, cs.oracle_exact, by=pr.prop_oracle_exact, oracle=uniform_start)
 
 
 def _off_by_one_hmm(model):
@@ -104,8 +154,12 @@ def _off_by_one_hmm(model):
 
 
 def test_off_by_one_per_step_hmm_is_caught():
-    caught(cs.CASES, cs.hmm_exact, builder=_off_by_one_hmm)
-    caught(cs.JOINT, cs.joint_law, builder=_off_by_one_hmm)
+    """On the first examples the late-pulling HMM gives a possible pattern probability 0
+    and ``per_step_forward_backward`` raises ``ImpossibleObservationError``, which used to
+    count as the catch; ``prop_per_step_hmm_exact`` now asserts that the HMM accepts every
+    pattern of positive probability."""
+    caught(cs.CASES, cs.hmm_exact, by=pr.prop_per_step_hmm_exact, builder=_off_by_one_hmm)
+    caught(cs.JOINT, cs.joint_law, by=pr.prop_per_step_joint_law, builder=_off_by_one_hmm)
 
 
 def test_label_dependent_smoother_is_caught():
@@ -113,9 +167,9 @@ def test_label_dependent_smoother_is_caught():
         res = ev.smooth(model, y, **kw)
         post = 0.99 * res.posteriors
         post[:, 0] += 0.01
-        return ev.SmoothingResult(post, res.loglik, res.method)
+        return ev.SmoothingResult(post, res.loglik, res.smoother)
 
-    caught(cs.RELABEL, cs.relabelling, smoother=favours_state_0)
+    caught(cs.RELABEL, cs.relabelling, by=pr.prop_relabelling_invariant, smoother=favours_state_0)
 
 
 def _blind_smoother(model, y, **kw):
@@ -125,8 +179,13 @@ def _blind_smoother(model, y, **kw):
 
 
 def test_blind_paper_smoother_is_caught():
-    caught(cs.CASES, cs.paper_epochs, smoother=_blind_smoother)
-    caught(cs.IID, cs.paper_iid, smoother=_blind_smoother)
+    caught(
+        cs.PAPER_SILENT,
+        cs.paper_epochs,
+        by=pr.prop_paper_exact_when_silence_uninformative,
+        smoother=_blind_smoother,
+    )
+    caught(cs.IID, cs.paper_iid, by=pr.prop_paper_bridge_exact_iid, smoother=_blind_smoother)
 
 
 # --------------------------------------------------------------------------- leakage
@@ -139,13 +198,16 @@ def _argmax_leakage(beliefs, mu_entropy):
 
 
 def test_argmax_leakage_is_caught(monkeypatch):
-    monkeypatch.setattr(ev, "leakage_from_beliefs", _argmax_leakage)
-    caught(cs.CASES_D, cs.leakage_definition)
-    caught(cs.LONG, cs.long_trace)
+    patch_leakage(monkeypatch, _argmax_leakage)
+    caught(cs.CASES_D, cs.leakage_definition, by=pr.prop_leakage_exact_and_in_range)
+    caught(cs.LONG, cs.long_trace, by=pr.prop_long_trace_matches_per_step_hmm)
 
 
 def test_tracker_pruning_too_early_is_caught(monkeypatch):
-    """A tracker that forgets the epoch which still covers the start of the window."""
+    """A tracker that forgets the epoch which still covers the start of the window. Its
+    beliefs for the oldest delays are then never written (garbage rows): it used to be
+    "caught" only by ``leakage_from_beliefs`` refusing them (``InvalidArgument``); the
+    long-trace property now compares the tracker's beliefs themselves, step by step."""
 
     def prune_too_early(self):
         lo = self.n - self.D
@@ -153,7 +215,7 @@ def test_tracker_pruning_too_early_is_caught(monkeypatch):
             self._epochs.popleft()
 
     monkeypatch.setattr(ev.EveTracker, "_prune", prune_too_early)
-    caught(cs.LONG, cs.long_trace)
+    caught(cs.LONG, cs.long_trace, by=pr.prop_long_trace_matches_per_step_hmm)
 
 
 def _overconfident(beliefs, mu_entropy):
@@ -177,16 +239,17 @@ def test_pp_that_leaks_is_caught(monkeypatch):
         sigma[0] = period + 1 if period < t_max else max(1, period - 1)
         return sch.TimingPolicy(sigma, t_max)
 
-    caught(ct.BLIND, ct.blind, periodic=leaky_periodic)
-    monkeypatch.setattr(ev, "leakage_from_beliefs", _overconfident)
-    caught(ct.FA_BOUND, ct.fa_bound)
-    caught(ct.VANISH, ct.vanish)
-    caught(ct.ZERO, ct.zero)
-    caught(ct.DICHOTOMY, ct.dichotomy)
+    caught(ct.BLIND, ct.blind, by=pr.prop_pp_blind, periodic=leaky_periodic)
+    patch_leakage(monkeypatch, _overconfident)
+    caught(ct.FA_BOUND, ct.fa_bound, by=pr.prop_pp_fannes_bound)
+    caught(ct.VANISH, ct.vanish, by=pr.prop_pp_vanishes)
+    caught(ct.ZERO, ct.zero, by=pr.prop_pp_zero_from_stationary)
+    caught(ct.DICHOTOMY, ct.dichotomy, by=pr.prop_periodic_dichotomy)
 
 
 def test_too_tight_entropy_bound_is_caught():
-    caught(ct.FA_PAIRS, ct.fa_pairs, bound=lambda t, k: t * math.log2(max(k - 1, 1)))
+    no_h2 = lambda t, k: t * math.log2(max(k - 1, 1))  # noqa: E731
+    caught(ct.FA_PAIRS, ct.fa_pairs, by=pr.prop_fannes_audenaert, bound=no_h2)
 
     def no_h2_term(P, mu0, mu, n, D):
         laws = pr.blind_laws(P, mu0, n)
@@ -195,21 +258,19 @@ def test_too_tight_entropy_bound_is_caught():
             pr.tv(laws[n - d], mu) * math.log2(max(k - 1, 1)) for d in range(min(D, n) + 1)
         ) / pr.entropy2(mu)
 
-    caught(ct.FA_BOUND, ct.fa_bound, bound=no_h2_term)
+    caught(ct.FA_BOUND, ct.fa_bound, by=pr.prop_pp_fannes_bound, bound=no_h2_term)
 
 
 def test_underconfident_eve_breaks_the_mean_leakage_bound(monkeypatch):
-    monkeypatch.setattr(ev, "leakage_from_beliefs", _underconfident)
-    caught(cs.MEAN, cs.mean_leakage)
+    patch_leakage(monkeypatch, _underconfident)
+    caught(cs.MEAN, cs.mean_leakage, by=pr.prop_mean_leakage_nonnegative_from_stationary)
 
 
 # --------------------------------------------------------------------------- existence
 
 
 def test_clipped_leakage_finds_no_negative_leakage(monkeypatch):
-    monkeypatch.setattr(
-        ev, "leakage_from_beliefs", lambda b, h: max(0.0, pr.leakage_of(np.asarray(b), h))
-    )
+    patch_leakage(monkeypatch, lambda b, h: max(0.0, pr.leakage_of(np.asarray(b), h)))
     strategy, condition = search.SEARCHES["negative_leakage_any_mu0"]
     with pytest.raises(NoSuchExample):
         search.find_example(strategy, condition, budget=BUDGET, shrink=False)
@@ -280,8 +341,8 @@ def test_entropy_of_the_epoch_law_is_caught():
             met.transmission_rate, met.average_reward, met.bob_accuracy, met.discounted_value,
         )
 
-    caught(ce.POLICIES, ce.entropy_tau, metrics=wrong_metrics)
-    caught(ce.PERIODIC, ce.entropy_tau, metrics=wrong_metrics)
+    caught(ce.POLICIES, ce.entropy_tau, by=pr.prop_entropy_tau, metrics=wrong_metrics)
+    caught(ce.PERIODIC, ce.entropy_tau, by=pr.prop_entropy_tau, metrics=wrong_metrics)
 
 
 def test_entropy_tau_always_zero_is_caught():
@@ -292,7 +353,7 @@ def test_entropy_tau_always_zero_is_caught():
         met = sch.policy_metrics(problem, policy)
         return dataclasses.replace(met, entropy_tau=0.0)
 
-    caught(ce.POLICIES, ce.entropy_tau, metrics=zero_entropy)
+    caught(ce.POLICIES, ce.entropy_tau, by=pr.prop_entropy_tau, metrics=zero_entropy)
 
 
 def test_entropy_tau_under_the_stationary_law_is_caught():
@@ -310,14 +371,15 @@ def test_entropy_tau_under_the_stationary_law_is_caught():
             met, epoch_law=mu, tau_law=law, entropy_tau=float(entropy_bits(law))
         )
 
-    caught(ce.POLICIES, ce.entropy_tau, metrics=under_mu)
+    caught(ce.POLICIES, ce.entropy_tau, by=pr.prop_entropy_tau, metrics=under_mu)
 
 
 # --------------------------------------------------------------------------- MPI
 
 
 def test_mpi_stopping_early_is_caught():
-    caught(cm.PROBLEMS, cm.bellman, solver=lambda p, tol: sch.solve_mpi(p, tol=1e-3))
+    early = lambda p, tol: sch.solve_mpi(p, tol=1e-3)  # noqa: E731
+    caught(cm.PROBLEMS, cm.bellman, by=pr.prop_mpi_bellman, solver=early)
 
 
 def test_mpi_returning_a_wrong_policy_is_caught():
@@ -327,8 +389,11 @@ def test_mpi_returning_a_wrong_policy_is_caught():
         return sch.ScheduleResult(res.values, res.pull, pol, res.iterations,
                                   res.bellman_residual, True, "mutant")
 
-    caught(cm.SMALL_PROBLEMS, cm.optimal, solver=longest_wait)
-    caught(cm.PROBLEMS, cm.beats_periodic, solver=longest_wait)
+    caught(cm.SMALL_PROBLEMS, cm.optimal, by=pr.prop_mpi_optimal_discounted, solver=longest_wait)
+    caught(
+        cm.PROBLEMS, cm.beats_periodic, by=pr.prop_mpi_beats_periodic_discounted,
+        solver=longest_wait,
+    )
 
 
 def test_ratio_of_averages_bug_is_caught():
@@ -348,7 +413,7 @@ def test_ratio_of_averages_bug_is_caught():
             met.discounted_value,
         )
 
-    caught(cm.WITH_POLICY, cm.metrics, metrics=average_of_ratios)
+    caught(cm.WITH_POLICY, cm.metrics, by=pr.prop_metrics_match, metrics=average_of_ratios)
 
 
 def test_best_periodic_that_always_waits_longest_is_caught():
@@ -356,7 +421,7 @@ def test_best_periodic_that_always_waits_longest_is_caught():
         pol = sch.TimingPolicy.periodic(problem.t_max, problem.n_states, problem.t_max)
         return pol, sch.policy_metrics(problem, pol)
 
-    caught(cm.PROBLEMS, cm.best_periodic, best=longest)
+    caught(cm.PROBLEMS, cm.best_periodic, by=pr.prop_best_periodic, best=longest)
 
 
 # --------------------------------------------------------------------------- game
@@ -377,7 +442,7 @@ def test_game_reward_without_the_first_pull_is_caught(monkeypatch):
         return dataclasses.replace(tab, reward=np.asarray(tab.reward) - (1 - g.beta))
 
     monkeypatch.setattr(game, "game_tables", no_first_pull)
-    caught(cg.GAMES, lambda g: cg.tables_match(g))
+    caught(cg.GAMES, cg.tables_match, by=cg.tables_match)
 
 
 def test_game_wrong_matrix_shape_is_caught(monkeypatch):
@@ -387,7 +452,7 @@ def test_game_wrong_matrix_shape_is_caught(monkeypatch):
     monkeypatch.setattr(
         game, "payoff_matrix_shape", lambda tab: (tab.n_policies, tab.n_states * tab.n_observations)
     )
-    caught(cg.GAMES, lambda g: cg.strategy_counts(g))
+    caught(cg.GAMES, cg.strategy_counts, by=cg.strategy_counts)
 
 
 def test_game_uniform_bob_strategy_is_caught(monkeypatch):
@@ -402,4 +467,4 @@ def test_game_uniform_bob_strategy_is_caught(monkeypatch):
         return dataclasses.replace(eq, bob_strategy=np.full(B, 1.0 / B))
 
     monkeypatch.setattr(game, "solve_compact", uniform_bob)
-    caught(cg.LP_GAMES, lambda g: cg.equilibrium(g))
+    caught(cg.LP_GAMES, cg.equilibrium, by=cg.equilibrium)

@@ -392,6 +392,8 @@ class MarkovSource:
 
     def summary(self, mixing_threshold: float = 0.25) -> dict[str, object]:
         """Plain-data summary used by the CLI (``goeformal chain``)."""
+        mixing_threshold = check_real(mixing_threshold, "mixing_threshold", low=0.0, high=1.0,
+                                      low_open=True, high_open=True)
         mt = self.mixing_time(mixing_threshold)
         return {
             "n_states": self.n_states,
@@ -508,10 +510,10 @@ def paper_chain(
     >>> src = paper_chain(30, 32)
     >>> src.n_states
     30
-    >>> paper_chain(30, 2, rows="as-printed")
+    >>> paper_chain(30, 2, rows="as-printed")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: P must be row-stochastic; row 1 sums to 2.0 (8 row(s) off by more than 1e-09)
+    goeformal.errors.InvalidArgument: P must be row-stochastic; row 1 sums to 2.0 (8 row(s) ...)
     """
     check_choice(rows, "rows", ("normalised", "as-printed"))
     _check_dense(check_int(n_states, "n_states", low=1), "n_states")

@@ -242,7 +242,7 @@ def _error_line(exc: Exception, command: str | None) -> str:
     if isinstance(exc, InvalidArgument):
         option = _OPTION_OF.get(exc.argument, "--" + exc.argument.replace("_", "-"))
         if option in options | {"WHICH"}:
-            return f"error: {option}: {msg}"
+            return f"error: {option}: {msg.removeprefix(exc.argument + ': ')}"
     return f"error: {msg}"
 
 

@@ -15,6 +15,21 @@ Vec = list[F]
 Mat = list[list[F]]
 
 
+class CertificateError(RuntimeError):
+    """A certificate's claim failed: the script stops with a traceback and exit status 1."""
+
+
+def require(condition: object, detail: object = "a certified claim is false") -> None:
+    """Raise :class:`CertificateError` (with ``detail``) unless ``condition`` holds.
+
+    The certificates check every claim with this, never with ``assert``: ``python -O``
+    strips assert statements, and a certificate must fail on a false claim however it is
+    run (``proofs/test_proofs.py`` runs each one with and without ``-O``).
+    """
+    if not condition:
+        raise CertificateError(str(detail))
+
+
 def frac_matrix(rows) -> Mat:
     """Rows of integer weights (or Fractions) normalised to a stochastic matrix."""
     out = []
@@ -53,7 +68,7 @@ def powers(P: Mat, k: int) -> list[Mat]:
 
 def normalise(v: Vec) -> Vec:
     s = sum(v)
-    assert s != 0, "cannot normalise a zero vector"
+    require(s != 0, "cannot normalise a zero vector")
     return [x / s for x in v]
 
 
@@ -150,7 +165,7 @@ def posteriors(P: Mat, mu0: Vec, sigma, pulls) -> tuple[list[Vec], F]:
         total += p
         for m, s in enumerate(path):
             post[m][s] += p
-    assert total > 0, "impossible pattern"
+    require(total > 0, "impossible pattern")
     return [[x / total for x in row] for row in post], total
 
 

@@ -27,6 +27,7 @@ from _exact import (
     posteriors,
     powers,
     pulls_of_path,
+    require,
 )
 
 from goeformal.chains import MarkovSource
@@ -67,7 +68,7 @@ def lemma() -> int:
         for k in range(len(t) - 1):
             J = pairwise_epoch_posterior(P, mu0, sigma, y, t[k], t[k + 1])
             for ell in range(1, t[k + 1] - t[k]):
-                assert bridge(P, J, t[k + 1] - t[k], ell) == exact[t[k] + ell], (y, k, ell)
+                require(bridge(P, J, t[k + 1] - t[k], ell) == exact[t[k] + ell], (y, k, ell))
                 count += 1
     return count
 
@@ -78,13 +79,13 @@ def counterexample() -> None:
     sigma, y = (2, 1, 1), (1, 1, 0, 1)
     exact, _ = posteriors(P, mu0, sigma, y)
     J = pairwise_epoch_posterior(P, mu0, sigma, y, 1, 3)
-    assert bridge(P, J, 2, 1) == exact[2]
+    require(bridge(P, J, 2, 1) == exact[2])
     paper = paper_product(P, exact[1], exact[3], 2, 1)
-    assert exact[1] == frac_vector([1, 0, 0])  # s(t_k) known
-    assert exact[2] == frac_vector([1, 1, 0]) and paper == frac_vector([1, 2, 0])
+    require(exact[1] == frac_vector([1, 0, 0]))  # s(t_k) known
+    require(exact[2] == frac_vector([1, 1, 0]) and paper == frac_vector([1, 2, 0]))
     m = model_of(P, mu0, sigma, 2)
-    assert max_abs_diff(smooth(m, np.array(y)).posteriors, exact) <= 1e-12
-    assert max_abs_diff(smooth(m, np.array(y), smoother="paper").posteriors[2], paper) <= 1e-12
+    require(max_abs_diff(smooth(m, np.array(y)).posteriors, exact) <= 1e-12)
+    require(max_abs_diff(smooth(m, np.array(y), smoother="paper").posteriors[2], paper) <= 1e-12)
     print(f"counterexample: exact Pr(s(2) | y) = {[str(x) for x in exact[2]]}, "
           f"paper product = {[str(x) for x in paper]} (goeformal agrees with both)")
 
@@ -96,9 +97,9 @@ def coincidences() -> None:
     sigma, y = (3, 2, 1), (1, 0, 1, 0, 0, 1, 1)
     exact, _ = posteriors(P, mu0, sigma, y)
     for k, (a, b) in enumerate([(0, 2), (2, 5)]):
-        assert max(exact[a]) == 1 and max(exact[b]) == 1, k  # both known
+        require(max(exact[a]) == 1 and max(exact[b]) == 1, k)  # both known
         for ell in range(1, b - a):
-            assert paper_product(P, exact[a], exact[b], b - a, ell) == exact[a + ell]
+            require(paper_product(P, exact[a], exact[b], b - a, ell) == exact[a + ell])
     # i.i.d. source: every row of P the same law
     row = [1, 2, 3]
     P = frac_matrix([row] * 3)
@@ -112,8 +113,11 @@ def coincidences() -> None:
         t = [m for m, v in enumerate(y) if v]
         for k in range(len(t) - 1):
             for ell in range(1, t[k + 1] - t[k]):
-                assert paper_product(P, exact[t[k]], exact[t[k + 1]], t[k + 1] - t[k], ell) \
-                    == exact[t[k] + ell]
+                require(
+                    paper_product(P, exact[t[k]], exact[t[k + 1]], t[k + 1] - t[k], ell)
+                    == exact[t[k] + ell],
+                    (y, k, ell),
+                )
                 n_cases += 1
     print(f"coincide: both epoch states known; i.i.d. source ({n_cases} in-between steps)")
 

@@ -29,6 +29,7 @@ from _exact import (
     posteriors,
     powers,
     pulls_of_path,
+    require,
     vecmat,
 )
 
@@ -102,29 +103,29 @@ def main() -> None:
         alpha = per_step_forward(y)
         t, f = epoch_forward(y)
         for k, tk in enumerate(t):  # 1. forward recursion = per-step filter at pulls
-            assert [alpha[tk][s * T] for s in range(S)] == f[k], (y, k)
-            assert all(alpha[tk][z] == 0 for z in range(S * T) if z % T != 0)
+            require([alpha[tk][s * T] for s in range(S)] == f[k], (y, k))
+            require(all(alpha[tk][z] == 0 for z in range(S * T) if z % T != 0))
         b_exact = backward(y, t, True)
         b_paper = backward(y, t, False)
         for k, tk in enumerate(t):  # 2. exact φ_k ∝ f_k b_k
-            assert normalise([f[k][s] * b_exact[k][s] for s in range(S)]) == exact[tk], (y, k)
+            require(normalise([f[k][s] * b_exact[k][s] for s in range(S)]) == exact[tk], (y, k))
         n, K = len(y) - 1, len(t) - 1
         g = [f[K][s] * b_exact[K][s] for s in range(S)]
         for ell in range(n - t[K] + 1):  # 2'. after the last pull
             prop = g
             for _ in range(ell):
                 prop = vecmat(prop, P)
-            assert normalise(prop) == exact[t[K] + ell], (y, ell)
+            require(normalise(prop) == exact[t[K] + ell], (y, ell))
         silence = {SIGMA[s] > n - t[K] for s in range(S) if f[K][s] > 0}
         paper_K = normalise([f[K][s] * b_paper[K][s] for s in range(S)])
         informative = len(silence) > 1
         n_informative += informative
         n_differ += paper_K != exact[t[K]]
-        assert (paper_K != exact[t[K]]) == informative, y  # 3.
+        require((paper_K != exact[t[K]]) == informative, y)  # 3.
         got = smooth(model, np.array(y)).posteriors  # 4.
         worst = max(worst, max_abs_diff(got, exact))
-        assert abs(smooth(model, np.array(y)).loglik - float(np.log(float(like)))) <= 1e-12
-    assert worst <= 1e-12, worst
+        require(abs(smooth(model, np.array(y)).loglik - float(np.log(float(like)))) <= 1e-12)
+    require(worst <= 1e-12, worst)
     print(f"{len(patterns)} patterns on steps 0..{N}: per-epoch f_k = per-step filter at every "
           "pull; exact φ_k ∝ f_k b_k with b_K = [σ > n - t_K]; tail ∝ (f_K ⊙ b_K) P^ℓ")
     print(f"uniform b_K wrong at t_K on {n_differ} patterns = the {n_informative} whose "
@@ -134,7 +135,7 @@ def main() -> None:
     t, f = epoch_forward(y)
     print(f"example y = {y}: exact Pr(s(1) | y) = {[str(x) for x in exact[1]]}, "
           f"paper (uniform b_K) {[str(x) for x in normalise(f[1])]}")
-    print(f"goeformal smooth(method='exact') = enumeration (max error {worst:.1e})")
+    print(f"goeformal smooth(smoother='exact') = enumeration (max error {worst:.1e})")
     print("OK")
 
 

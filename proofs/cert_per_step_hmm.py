@@ -21,6 +21,7 @@ from _exact import (
     path_probability,
     posteriors,
     pulls_of_path,
+    require,
 )
 
 from goeformal.chains import MarkovSource
@@ -71,16 +72,16 @@ def main() -> None:
                 a_y = [sum(a_y[u] * A[u][z] for u in range(Z))
                        if z // T == path[t] and ((z % T == 0) == bool(y[t])) else F(0)
                        for z in range(Z)]
-            assert sum(a_all) == p, (path, sum(a_all), p)
-            assert sum(a_y) == p, (path, sum(a_y), p)  # so every other pattern has mass 0
+            require(sum(a_all) == p, (path, sum(a_all), p))
+            require(sum(a_y) == p, (path, sum(a_y), p))  # so every other pattern has mass 0
             checked += 1
     print(f"joint law of (states, pulls) reproduced exactly on {checked} state paths")
 
     model = EveModel(MarkovSource(np.array(P, dtype=float), np.array(MU0, dtype=float)),
                      TimingPolicy(np.array(SIGMA), T))
     hmm = per_step_hmm(model)
-    assert max_abs_diff(hmm.transition, A) <= 1e-15
-    assert max_abs_diff(hmm.start, start) == 0.0
+    require(max_abs_diff(hmm.transition, A) <= 1e-15)
+    require(max_abs_diff(hmm.start, start) == 0.0)
     print("goeformal.per_step_hmm == the HMM of the proof (transition, start)")
 
     worst = 0.0
@@ -91,7 +92,7 @@ def main() -> None:
         exact, like = posteriors(P, MU0, SIGMA, y)
         post, loglik = per_step_forward_backward(hmm, np.array(y))
         worst = max(worst, max_abs_diff(post, exact), abs(loglik - float(np.log(float(like)))))
-    assert worst <= 1e-12, worst
+    require(worst <= 1e-12, worst)
     print(f"forward-backward on goeformal's HMM = exact posteriors (max error {worst:.1e})")
     print("OK")
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 from fractions import Fraction as F
 
 import numpy as np
-from _exact import frac_matrix, frac_vector, leakage, posteriors, stationary, vecmat
+from _exact import frac_matrix, frac_vector, leakage, posteriors, require, stationary, vecmat
 
 from goeformal.chains import MarkovSource
 from goeformal.eavesdropping import EveModel, leakage_trace
@@ -46,39 +46,39 @@ def main() -> None:
     P = frac_matrix([[0, 1], [1, 0]])
     mu0 = frac_vector([1, 0])
     mu = stationary(P)
-    assert mu == [F(1, 2), F(1, 2)]
+    require(mu == [F(1, 2), F(1, 2)])
     laws = blind(P, mu0, N)
-    assert all(laws[n] == ([F(1), F(0)] if n % 2 == 0 else [F(0), F(1)]) for n in range(N + 1))
+    require(all(laws[n] == ([F(1), F(0)] if n % 2 == 0 else [F(0), F(1)]) for n in range(N + 1)))
     post, _ = posteriors(P, mu0, (1, 1), (1,) * 8)
-    assert post == laws[:8]  # Eve's exact belief is the blind law (Lemma 1)
+    require(post == laws[:8])  # Eve's exact belief is the blind law (Lemma 1)
     for T in (1, 2, 3):
         for D in (0, 1, 4):
             L = trace(P, mu0, T, D)
-            assert np.abs(L - 1.0).max() <= 1e-12, (T, D, L)
+            require(np.abs(L - 1.0).max() <= 1e-12, (T, D, L))
     print("flip chain, μ0 = δ0: blind law δ_{n mod 2}, μ = (1/2, 1/2): L_E(n; D) = 1 for all n, D")
 
     # 2. period 2, classes {0} and {1, 2}, unbalanced μ0
     P = frac_matrix([[0, 1, 2], [1, 0, 0], [1, 0, 0]])
     mu = stationary(P)
-    assert mu == frac_vector([3, 1, 2])
+    require(mu == frac_vector([3, 1, 2]))
     mu0 = frac_vector([0, 1, 0])
     laws = blind(P, mu0, N)
     for n in range(1, N + 1):
-        assert laws[n] == (frac_vector([1, 0, 0]) if n % 2 == 1 else frac_vector([0, 1, 2]))
+        require(laws[n] == (frac_vector([1, 0, 0]) if n % 2 == 1 else frac_vector([0, 1, 2])))
     L = trace(P, mu0, 2, 1)
-    assert np.abs(L[1:] - 1.0).max() <= 1e-12
+    require(np.abs(L[1:] - 1.0).max() <= 1e-12)
     lim = leakage([frac_vector([1, 0, 0]), frac_vector([0, 1, 2])], mu)
-    assert lim == 1.0
+    require(lim == 1.0)
     print("period 2, μ0 = δ1 (class masses 0, 1): blind law alternates δ0, (0, 1/3, 2/3); "
           f"μ = (1/2, 1/6, 1/3); L_E(n; 1) = 1 for n >= 1; L_E(n; 0) alternates 1 and "
           f"{leakage([frac_vector([0, 1, 2])], mu):.6f}")
 
     # 3. balanced class masses, μ0 != μ: converges (in one step)
     mu0 = frac_vector([1, 1, 0])
-    assert mu0 != mu and vecmat(mu0, P) == mu
+    require(mu0 != mu and vecmat(mu0, P) == mu)
     for D in (0, 1, 3):
         L = trace(P, mu0, 2, D)
-        assert np.abs(L[D + 1 :]).max() <= 1e-12, (D, L)
+        require(np.abs(L[D + 1 :]).max() <= 1e-12, (D, L))
     print("period 2, μ0 = (1/2, 1/2, 0) != μ, class masses (1/2, 1/2): μ0 P = μ exactly, so "
           "L_E(n; D) = 0 for n >= D + 1")
     print("OK")

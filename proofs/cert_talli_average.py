@@ -20,7 +20,7 @@ import itertools
 from fractions import Fraction as F
 
 import numpy as np
-from _exact import cesaro_law, frac_matrix, frac_vector, powers, solve
+from _exact import cesaro_law, frac_matrix, frac_vector, powers, require, solve
 
 from goeformal.chains import MarkovSource
 from goeformal.scheduling import SchedulingProblem, solve_mpi
@@ -84,19 +84,19 @@ def certify(name, W, w0, beta, gamma, t_max) -> None:
     pols = list(itertools.product(range(1, t_max + 1), repeat=S))
     V = {s: discounted_values(P, beta, gamma, s) for s in pols}
     opt = [s for s in pols if all(V[s][i] >= V[t][i] for t in pols for i in range(S))]
-    assert opt, "no dominating policy"
+    require(opt, "no dominating policy")
     start = {s: (1 - beta) + gamma * sum(a * b for a, b in zip(mu0, V[s], strict=True))
              for s in pols}
     avg = {s: average_reward(P, mu0, beta, s) for s in pols}
     periodic = [(T,) * S for T in range(1, t_max + 1)]
     best_pp = max(periodic, key=lambda s: avg[s])
     for s in opt:
-        assert all(start[s] >= start[p] for p in periodic)  # discounted: Talli holds
-        assert avg[s] < avg[best_pp], (s, avg[s], avg[best_pp])  # average: it fails
+        require(all(start[s] >= start[p] for p in periodic))  # discounted: Talli holds
+        require(avg[s] < avg[best_pp], (s, avg[s], avg[best_pp]))  # average: it fails
     prob = SchedulingProblem(MarkovSource(np.array(P, dtype=float), np.array(mu0, dtype=float)),
                              beta=float(beta), gamma=float(gamma), t_max=t_max)
     mpi = tuple(int(v) for v in solve_mpi(prob).policy.sigma)
-    assert mpi in opt, (mpi, opt)
+    require(mpi in opt, (mpi, opt))
     print(f"{name}, β = {beta}, t_max = {t_max}, μ0 = {[str(x) for x in mu0]}:")
     print(f"  discount-optimal σ = {opt} (MPI returns {mpi}); average reward "
           f"{[str(avg[s]) for s in opt]} = {[f'{float(avg[s]):.6f}' for s in opt]}")

@@ -21,6 +21,7 @@ from _exact import (
     leakage,
     posteriors,
     pulls_of_path,
+    require,
     stationary,
     vecmat,
 )
@@ -41,7 +42,7 @@ def certify(mu0, T: int) -> float:
     model = EveModel(src, TimingPolicy(np.array(sigma), T))
     y_all = tuple(int(m % T == 0) for m in range(N + 1))
     patterns = {pulls_of_path(p, sigma) for p in itertools.product(range(S), repeat=N + 1)}
-    assert patterns == {y_all}, patterns  # the pattern is deterministic
+    require(patterns == {y_all}, patterns)  # the pattern is deterministic
     blind = [list(mu0)]
     for _ in range(N):
         blind.append(vecmat(blind[-1], P))
@@ -49,17 +50,17 @@ def certify(mu0, T: int) -> float:
     worst = 0.0
     for n in range(N + 1):
         post, like = posteriors(P, mu0, sigma, y_all[: n + 1])
-        assert like == 1
-        assert post == blind[: n + 1], n  # exact equality with μ0 P^m
+        require(like == 1)
+        require(post == blind[: n + 1], n)  # exact equality with μ0 P^m
         want = leakage([post[n - d] for d in range(min(D, n) + 1)], mu)
         worst = max(worst, abs(float(L[n]) - want))
-    assert worst <= 1e-12, worst
+    require(worst <= 1e-12, worst)
     return worst
 
 
 def main() -> None:
     mu = stationary(P)
-    assert vecmat(mu, P) == mu
+    require(vecmat(mu, P) == mu)
     print(f"μ = {[str(x) for x in mu]} (exact), μ0 = {[str(x) for x in MU0]}")
     for T in (2, 3):
         w = certify(MU0, T)
@@ -69,7 +70,7 @@ def main() -> None:
         src = MarkovSource(np.array(P, dtype=float), np.array(mu, dtype=float))
         m = EveModel(src, TimingPolicy(np.full(S, T), T))
         L = leakage_trace(m, np.arange(N + 1) % T == 0, D).leakage
-        assert np.abs(L).max() <= 1e-12
+        require(np.abs(L).max() <= 1e-12)
         print(f"T={T}, μ0 = μ: every posterior == μ exactly, so L_E = 0 exactly; goeformal "
               f"max |L_E| = {np.abs(L).max():.1e}")
     print("OK")

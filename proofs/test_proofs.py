@@ -3,11 +3,15 @@ names exists.
 
 Each certificate is a script (exact ``fractions.Fraction`` arithmetic, then a comparison
 with goeformal's floating-point answer) that ends by printing ``OK``; it exits non-zero
-on the first failed assertion.
+on the first failed claim. Claims are checked with ``_exact.require`` (which raises
+``CertificateError``), never with ``assert``, which ``python -O`` strips: each certificate
+is run both ways, no certificate contains an ``assert`` statement, and a certificate fed a
+wrong goeformal answer fails under ``-O`` too.
 """
 
 from __future__ import annotations
 
+import ast
 import re
 import subprocess
 import sys
@@ -21,13 +25,61 @@ CERTS = sorted(HERE.glob("cert_*.py"))
 PROOFS = sorted(HERE.glob("*.md"))
 
 
-@pytest.mark.parametrize("script", CERTS, ids=[p.stem for p in CERTS])
-def test_certificate(script: Path) -> None:
-    res = subprocess.run(
-        [sys.executable, str(script)], cwd=ROOT, capture_output=True, text=True, timeout=300
+def _run(args: list[str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=300
     )
+
+
+@pytest.mark.parametrize("optimize", [False, True], ids=["plain", "python-O"])
+@pytest.mark.parametrize("script", CERTS, ids=[p.stem for p in CERTS])
+def test_certificate(script: Path, optimize: bool) -> None:
+    res = _run([*(["-O"] if optimize else []), str(script)])
     assert res.returncode == 0, f"{script.name} failed:\n{res.stdout}\n{res.stderr}"
     assert res.stdout.strip().splitlines()[-1] == "OK", res.stdout
+
+
+@pytest.mark.parametrize("script", [*CERTS, HERE / "_exact.py"], ids=lambda p: p.stem)
+def test_certificate_has_no_assert_statement(script: Path) -> None:
+    """``python -O`` would skip an ``assert``: every claim goes through ``require``."""
+    tree = ast.parse(script.read_text())
+    lines = [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Assert)]
+    assert not lines, f"{script.name}: assert statement(s) at line(s) {lines}; use require()"
+
+
+# A certificate run with goeformal's exact smoother replaced by one that is off by a
+# little: the certificate must reject it, with and without -O.
+_WRONG_SMOOTHER = """
+import runpy, sys
+import numpy as np
+import goeformal.eavesdropping as ev
+real = ev.smooth
+def wrong(model, pulls, **kw):
+    res = real(model, pulls, **kw)
+    post = np.array(res.posteriors)
+    post[-1] = 0.9 * post[-1] + 0.1 / post.shape[1]
+    return ev.SmoothingResult(post, res.loglik, res.smoother)
+ev.smooth = wrong
+sys.path.insert(0, "proofs")
+runpy.run_path("proofs/cert_bridge.py", run_name="__main__")
+"""
+
+
+@pytest.mark.parametrize("optimize", [False, True], ids=["plain", "python-O"])
+def test_false_certificate_fails(optimize: bool) -> None:
+    res = _run([*(["-O"] if optimize else []), "-c", _WRONG_SMOOTHER])
+    assert res.returncode != 0, f"a wrong smoother passed cert_bridge:\n{res.stdout}"
+    assert "CertificateError" in res.stderr, res.stderr
+    assert "OK" not in res.stdout.split(), res.stdout
+
+
+def test_require_raises_under_python_O() -> None:
+    code = (
+        "import sys; sys.path.insert(0, 'proofs'); "
+        "from _exact import require; require(1 == 2, 'x')"
+    )
+    res = _run(["-O", "-c", code])
+    assert res.returncode == 1 and "CertificateError: x" in res.stderr, res.stderr
 
 
 def test_there_are_certificates_and_proofs() -> None:

@@ -142,10 +142,10 @@ def test_reducible_stationary_needs_mu0():
 
 
 def test_mixing_time_argument_validation():
-    with pytest.raises(ValueError, match=r"^eps must be"):
-        mixing_time(GOOD_P, eps=0.0)
-    with pytest.raises(ValueError, match=r"^eps must be"):
-        mixing_time(GOOD_P, eps=1.0)
+    with pytest.raises(ValueError, match=r"^threshold must be"):
+        mixing_time(GOOD_P, threshold=0.0)
+    with pytest.raises(ValueError, match=r"^threshold must be"):
+        mixing_time(GOOD_P, threshold=1.0)
     with pytest.raises(ValueError, match=r"^max_steps must be an integer"):
         mixing_time(GOOD_P, max_steps=2.5)
 
@@ -414,11 +414,14 @@ def test_paper_chain_hand_derived_entries_n30_theta1():
 
 @pytest.mark.parametrize(("n", "theta"), [(30, 1), (30, 2), (30, 4), (12, 3), (8, 1), (6, 2)])
 def test_paper_chain_matches_exact_formula(n, theta):
+    # paper_rows_exact is eq. (transition_prob) with the exponent θ as printed
     ref = np.array([[float(x) for x in row] for row in paper_rows_exact(n, theta)])
-    P = paper_chain(n, theta).P
+    P = paper_chain(n, theta, theta_reading="printed").P
     np.testing.assert_allclose(P, ref, rtol=0, atol=1e-14)
     np.testing.assert_allclose(
-        paper_g(n, theta), [abs(2 * i - n) ** theta / n**theta for i in range(1, n + 1)], rtol=1e-14
+        paper_g(n, theta, "printed"),
+        [abs(2 * i - n) ** theta / n**theta for i in range(1, n + 1)],
+        rtol=1e-14,
     )
 
 
@@ -457,15 +460,18 @@ def test_paper_chain_inverse_reading(theta):
     assert P[1, 4] == pytest.approx((2 + g2) / 6, abs=1e-14)
     g7 = (16 / 30) ** (1 / theta)  # paper state 7
     assert P[6, 7] == pytest.approx((1 + 2 * g7) / 3, abs=1e-14)
+    printed = paper_chain(n, theta, theta_reading="printed").P
     if theta != 1.0:
-        assert not np.allclose(P, paper_chain(n, theta).P)
+        assert not np.allclose(P, printed)
     else:
-        np.testing.assert_array_equal(P, paper_chain(n, theta).P)
+        np.testing.assert_array_equal(P, printed)
+    # the inverse reading is the default (DEFAULT_THETA_READING)
+    np.testing.assert_array_equal(paper_chain(n, theta).P, P)
 
 
 def test_paper_chain_theta_limits():
     # printed reading: large theta -> g -> 0 away from the edge state |S|
-    P = paper_chain(30, 128).P
+    P = paper_chain(30, 128, theta_reading="printed").P
     assert P[14, 15] == pytest.approx(1 / 3, abs=1e-15)
     assert P[6, 7] == pytest.approx(1 / 3, abs=1e-12)
     # inverse reading: large theta -> g -> 1 except at the middle state |S| / 2
@@ -502,6 +508,17 @@ def test_paper_chain_as_printed_raises():
 def test_paper_chain_bad_arguments(kwargs, pattern):
     with pytest.raises(ValueError, match=pattern):
         paper_chain(**{"n_states": 30, "theta": 2.0, **kwargs})
+
+
+def test_inverse_theta_reading_is_the_default():
+    from goeformal.chains import DEFAULT_THETA_READING
+
+    assert DEFAULT_THETA_READING == "inverse"
+    for theta in (2.0, 32.0):
+        np.testing.assert_array_equal(
+            paper_chain(30, theta).P, paper_chain(30, theta, theta_reading="inverse").P
+        )
+        np.testing.assert_array_equal(paper_g(30, theta), paper_g(30, theta, "inverse"))
 
 
 def test_paper_chain_default_is_stationary_start():

@@ -5,11 +5,16 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from goeformal import studies
+from goeformal.chains import DEFAULT_THETA_READING, paper_chain
 from goeformal.cli import main
+from goeformal.errors import InvalidArgument
+from goeformal.studies import Setting
 
 
 def run(capsys, *args):
@@ -123,16 +128,114 @@ def test_figure_subcommand_writes_csv_and_figures(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    ("args", "needle"),
+    ("args", "prefix"),
     [
-        (("figure", "9"), "which"),
-        (("reproduce", "--chain", "x.json"), "chain"),
-        (("figure", "3", "--seed", "-1"), "seed"),
+        (("figure", "9"), "error: WHICH: figures must be one of '2', '3', '4-6', '7'"),
+        (("reproduce", "--chain", "x.json"), "error: --chain: Figs. 2 and 4-6"),
+        (("figure", "3", "--seed", "-1"), "error: --seed: seed must be >= 0"),
     ],
 )
-def test_figure_bad_arguments(capsys, args, needle):
+def test_figure_bad_arguments(capsys, tmp_path, args, prefix):
+    rc, out, err = run(capsys, *args, "--out", str(tmp_path / "out"))
+    assert rc != 0 and out == "" and len(err.strip().splitlines()) == 1
+    assert err.startswith(prefix), err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "prefix"),
+    [
+        (("schedule", "--tmax", "0"), "error: --tmax: t_max must be >= 1"),  # t_max
+        (("leakage", "--steps", "0"), "error: --steps: n_steps must be >= 1"),  # n_steps
+        (("chain", "--states", "0"), "error: --states: n_states must be >= 1"),  # n_states
+        (("leakage", "--D", "-2"), "error: --D: D must be >= 0"),
+        (("leakage", "--seed", "-1"), "error: --seed: seed must be >= 0"),
+        (("schedule", "--beta", "-1"), "error: --beta: beta must be >= 0"),
+        (("schedule", "--gamma", "1.0"), "error: --gamma: gamma must be < 1"),
+        (("chain", "--theta", "0"), "error: --theta: theta must be > 0"),
+        (("chain", "--mixing-threshold", "0"),
+         "error: --mixing-threshold: mixing_threshold must be > 0"),  # x_y -> --x-y
+        (("chain", "--chain", "/nonexistent.json"), "error: --chain: chain file"),  # path
+        (("game", "--horizon", "0"), "error: --horizon: horizon must be >= 1"),
+        (("game", "--epsilon", "1e12"), "error: --epsilon: beta and epsilon too large"),
+        (("game", "--l-min", "0.9"), "error: --l-min: l_min must be <= l_max"),
+        (("reproduce", "--jobs", "0"), "error: --jobs: jobs must be >= 1"),
+        # the message's own "scheduler: " is not repeated after the option
+        (("reproduce", "--backend", "dask"), "error: --scheduler: backend='dask' needs"),
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, tuple) else None,
+)
+def test_each_error_names_its_option(capsys, tmp_path, args, prefix):
+    """The library's InvalidArgument.argument, mapped to the command's option, leads the line."""
+    extra = ("--out", str(tmp_path / "out")) if args[0] == "reproduce" else ()
+    rc, out, err = run(capsys, *args, *extra)
+    assert rc == 1 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert err.startswith(prefix), err
+
+
+@pytest.mark.parametrize(
+    ("args", "start"),
+    [
+        (("game", "--states", "12"), "error: Bob has t_max^n_states"),  # max_policies
+        (("leakage", "--states", "1"), "error: mu_entropy must be"),  # no such option
+    ],
+)
+def test_errors_about_no_option_have_no_prefix(capsys, args, start):
     rc, out, err = run(capsys, *args)
-    assert rc != 0 and out == "" and needle in err and len(err.strip().splitlines()) == 1
+    assert rc == 1 and out == "" and err.startswith(start), err
+
+
+@pytest.mark.parametrize(
+    ("command", "argument", "line"),
+    [
+        ("schedule", "t_max", "error: --tmax: bad value"),
+        ("leakage", "n_steps", "error: --steps: bad value"),
+        ("leakage", "theta_reading", "error: --theta-reading: bad value"),
+        ("chain", "P", "error: --chain: bad value"),
+        ("chain", "horizon", "error: bad value"),  # not an option of `chain`
+        ("schedule", "epsilon", "error: bad value"),
+    ],
+)
+def test_option_comes_from_the_argument_attribute(capsys, monkeypatch, command, argument, line):
+    """The option is read from InvalidArgument.argument, not parsed out of the message."""
+    def refuse(*args, **kwargs):
+        raise InvalidArgument(argument, "bad value")
+
+    monkeypatch.setattr("goeformal.cli._source", refuse)
+    rc, out, err = run(capsys, command)
+    assert (rc, out, err) == (1, "", line + "\n")
+
+
+def test_leakage_and_reproduce_share_the_default_theta_reading(capsys, monkeypatch, tmp_path):
+    """`leakage --theta 32` and `reproduce` both read θ as 1/θ (inverse) unless told."""
+    assert DEFAULT_THETA_READING == "inverse" and Setting().theta_reading == "inverse"
+    readings = []
+
+    def recording_chain(*args, theta_reading, **kwargs):
+        readings.append(theta_reading)
+        return paper_chain(*args, theta_reading=theta_reading, **kwargs)
+
+    monkeypatch.setattr("goeformal.cli.paper_chain", recording_chain)
+    common = ("--theta", "32", "--steps", "30", "--json")
+    results = {}
+    for reading in (None, "inverse", "printed"):
+        extra = () if reading is None else ("--theta-reading", reading)
+        rc, out, _ = run(capsys, "leakage", *common, *extra)
+        assert rc == 0
+        results[reading] = json.loads(out)
+    assert readings == ["inverse", "inverse", "printed"]
+    assert results[None] == results["inverse"] != results["printed"]
+
+    bases = []
+
+    def fake_reproduce(out, *, base, **kwargs):
+        bases.append(base)
+        return SimpleNamespace(summary={}, figures=[], wall_time_s=0.0)
+
+    monkeypatch.setattr(studies, "reproduce", fake_reproduce)
+    rc, out, _ = run(capsys, "reproduce", "--quick", "--out", str(tmp_path), "--json")
+    assert rc == 0 and json.loads(out) == {}
+    assert [b.theta_reading for b in bases] == ["inverse"] == readings[:1]
 
 
 def test_game_json_keys_and_certificate(capsys):

@@ -7,9 +7,15 @@ import itertools
 import numpy as np
 import pytest
 
-from goeformal.chains import MarkovSource, entropy_bits, random_ergodic
+from goeformal.chains import MarkovSource, entropy_bits, random_ergodic, sample_path
 from goeformal.countermeasures import ADE, ade_rule, make_eve_tracker, predict_leakage
-from goeformal.eavesdropping import EveModel, EveTracker
+from goeformal.eavesdropping import (
+    EveModel,
+    EveTracker,
+    ImpossibleObservationError,
+    brute_force_leakage,
+)
+from goeformal.errors import InvalidArgument
 from goeformal.scheduling import TimingPolicy
 from goeformal.studies.episodes import simulate
 
@@ -37,13 +43,22 @@ def test_ade_rule_follows_algorithm_1(xi, l_sem, l_per, expected):
         ({"period": 4}, "period"),
         ({"D": -1}, "D"),
         ({"eve": "psychic"}, "eve"),
-        ({"method": "guess"}, "method"),
+        ({"smoother": "guess"}, "smoother"),
     ],
 )
 def test_ade_validates_its_parameters(kwargs, name):
     base = {"policy": TimingPolicy([1, 2, 3], 3), "period": 2}
-    with pytest.raises(ValueError, match=name):
+    with pytest.raises(InvalidArgument, match=name) as exc:
         ADE(**{**base, **kwargs})
+    assert exc.value.argument == name
+
+
+def test_ade_parameters_are_keyword_only_and_method_is_gone():
+    pol = TimingPolicy([1, 2, 3], 3)
+    with pytest.raises(TypeError):
+        ADE(pol, 2)  # type: ignore[misc]
+    with pytest.raises(TypeError, match="method"):
+        ADE(pol, period=2, method="exact")  # type: ignore[call-arg]
 
 
 def _tiny(seed: int, S: int = 3, T: int = 3) -> tuple[MarkovSource, TimingPolicy]:
@@ -54,18 +69,46 @@ def _tiny(seed: int, S: int = 3, T: int = 3) -> tuple[MarkovSource, TimingPolicy
     return src, TimingPolicy(sig, T)
 
 
-def test_predict_leakage_matches_a_manual_replay():
-    src, pol = _tiny(1)
-    tr = EveTracker(EveModel(src, pol), 2, on_impossible="blind")
-    tau = int(pol.sigma[0])
-    manual = EveTracker(EveModel(src, pol), 2, on_impossible="blind")
-    best = -np.inf
-    for k in range(1, tau + 1):
-        manual.observe(k == tau)
-        H = src.stationary_entropy
-        best = max(best, max(1 - entropy_bits(b) / H for b in manual.beliefs()))
-    assert predict_leakage(tr, tau, None) == pytest.approx(best, abs=1e-12)
-    assert tr.n == 0  # the prediction works on a copy
+def _own_pulls(states: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Bob following σ on a state path, written out: pull at 0, then σ(s) after each s."""
+    y = np.zeros(states.size, dtype=bool)
+    nxt = 0
+    for t, s in enumerate(states):
+        if t == nxt:
+            y[t] = True
+            nxt = t + int(sigma[s])
+    return y
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_predict_leakage_equals_brute_force_on_the_extended_pattern(seed):
+    """predict_leakage(tracker, τ) is max over k = 1..τ of L_E(n + k; D) on the pattern
+    extended by τ - 1 silent steps and a pull; the oracle enumerates every state path
+    (brute_force_leakage), for every prefix of a possible pattern and every τ that the
+    model allows after it."""
+    src, pol = _tiny(seed)
+    model = EveModel(src, pol)
+    D = seed % 3 + 1
+    rng = np.random.default_rng([5, seed])
+    x = sample_path(src, 6, rng)  # a possible path, hence a possible pattern
+    y = _own_pulls(x, pol.sigma)
+    checked = 0
+    for n in range(y.size):
+        tr = EveTracker(model, D, on_impossible="blind")
+        for v in y[1 : n + 1]:
+            tr.observe(bool(v))
+        for tau in range(1, pol.t_max + 1):
+            ext = np.concatenate([y[: n + 1], np.zeros(tau, dtype=bool)])
+            ext[-1] = True
+            try:
+                want = max(brute_force_leakage(model, ext[: n + 1 + k], D)
+                           for k in range(1, tau + 1))
+            except ImpossibleObservationError:
+                continue  # Eve rules this interval out: predicted blindly, not compared
+            assert predict_leakage(tr, tau, None) == pytest.approx(want, abs=1e-10)
+            checked += 1
+        assert tr.n == n  # the prediction works on a copy
+    assert checked >= y.size  # at least one admissible τ after every prefix
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -74,19 +117,32 @@ def test_aware_eve_is_exact_against_enumeration(seed):
     enumerate every state path, replay ADE on it, group paths by the pull pattern."""
     src, pol = _tiny(seed)
     n, D = 5, 5
-    # thresholds per seed, picked (by a scan of sampled episodes) so that ADE switches
-    lo, hi = [(0.6, 0.9), (0.2, 0.5), (0.4, 0.6), (0.5, 0.8), (0.2, 0.2), (0.3, 0.4)][seed]
-    ade = ADE(pol, period=2, l_min=lo, l_max=hi, D=D, eve="aware")
+    # Thresholds computed from the chain, not fitted: Bob's predictions (as ADE makes them
+    # for an aware Eve) on the public history, which is the same on every path up to the
+    # first pull after step 0. L_max = the smallest goal-oriented prediction at step 0, so
+    # Bob leaves mode 0 at step 0 whatever s(0); L_min halfway between L_max and the PP
+    # prediction at step 2 (the first PP pull, history 1 0 1), so he comes back then.
     S = src.n_states
+    sem, per = np.tile(pol.sigma, (2, 1)), np.full((2, S), 2)
+    probe = make_eve_tracker(src, ADE(pol, period=2, D=D, eve="aware"))
+    hi = min(predict_leakage(probe, int(v), sem) for v in np.unique(pol.sigma))
+    probe = make_eve_tracker(src, ADE(pol, period=2, l_min=0.0, l_max=hi, D=D, eve="aware"))
+    probe.observe(False)
+    probe.observe(True)
+    l_per_2 = predict_leakage(probe, 2, per)
+    assert 0.0 <= l_per_2 < hi <= 1.0
+    lo = 0.5 * (l_per_2 + hi)
+    ade = ADE(pol, period=2, l_min=lo, l_max=hi, D=D, eve="aware")
     weights, patterns, leaks = [], [], []
-    modes_seen = set()
+    modes_seen, first_modes = set(), set()
     for path in itertools.product(range(S), repeat=n + 1):
         x = np.array(path)
         p = src.mu0[x[0]] * np.prod(src.P[x[:-1], x[1:]])
         if p == 0:
             continue
-        ep = simulate(src, ade, n + 1, np.random.default_rng(0), beta=0.5, D=D, states=x)
+        ep = simulate(src, ade, n + 1, None, beta=0.5, states=x)
         modes_seen.update(ep.mode.tolist())
+        first_modes.add((int(ep.mode[0]), int(ep.mode[2])))
         weights.append(p)
         patterns.append(ep.pulls.tobytes())
         leaks.append(ep.leakage[-1])
@@ -103,14 +159,34 @@ def test_aware_eve_is_exact_against_enumeration(seed):
         exact = max(1 - entropy_bits(post[n - d]) / H for d in range(D + 1))
         for i in idx:
             assert leaks[i] == pytest.approx(exact, abs=1e-10)
-    # the thresholds of every seed are chosen so that ADE really switches on this chain
+    # ADE really switches on this chain, both ways, as the thresholds were computed to make
+    # it: PP from step 0 and back to σ at step 2 on every path
     assert modes_seen == {0, 1}
+    assert first_modes == {(1, 0)}
 
 
 def test_make_eve_tracker_rejects_unknown_bob():
     src, _ = _tiny(0)
     with pytest.raises(ValueError, match="bob"):
         make_eve_tracker(src, "mpi", 3)  # type: ignore[arg-type]
+
+
+def test_ade_owns_D_and_smoother_in_every_entry_point():
+    from goeformal.countermeasures import BobController
+
+    src, pol = _tiny(3)
+    ade = ADE(pol, period=2, D=4, smoother="paper")
+    refused = [((3,), {}, "D"), ((4,), {}, "D"), ((), {"smoother": "exact"}, "smoother")]
+    for make in (make_eve_tracker, BobController):
+        for args, kw, name in refused:
+            with pytest.raises(InvalidArgument, match="ADE") as exc:
+                make(src, ade, *args, **kw)
+            assert exc.value.argument == name
+    for tr in (make_eve_tracker(src, ade), BobController(src, ade).tracker):
+        assert tr.D == 4 and tr.smoother == "paper"
+    with pytest.raises(InvalidArgument) as exc:
+        make_eve_tracker(src, pol)  # a fixed policy needs Eve's D
+    assert exc.value.argument == "D"
 
 
 @pytest.mark.parametrize("eve", ["naive", "aware"])
@@ -120,7 +196,7 @@ def test_ade_chooser_replays_the_simulator(eve):
     from goeformal.countermeasures import ade_chooser
 
     choose = ade_chooser(src, ade)
-    ep = simulate(src, ade, 30, np.random.default_rng(9), beta=0.5, D=3)
+    ep = simulate(src, ade, 30, np.random.default_rng(9), beta=0.5)
     t = np.flatnonzero(ep.pulls)
     for k in range(len(t) - 1):
         assert choose(list(t[: k + 1]), list(ep.states[t[: k + 1]])) == t[k + 1] - t[k]

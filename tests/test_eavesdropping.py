@@ -37,6 +37,7 @@ from goeformal.eavesdropping import (
     per_step_hmm,
     smooth,
 )
+from goeformal.errors import InvalidArgument
 from goeformal.scheduling import SchedulingProblem, TimingPolicy, pull_pattern, solve_mpi
 
 ATOL = 1e-10
@@ -479,23 +480,23 @@ def test_blind_mode_returns_finite_beliefs_and_records_steps():
     np.testing.assert_allclose(b.sum(axis=1), 1.0)
 
 
-@pytest.mark.parametrize("method", ["exact", "paper"])
-def test_blind_silence_longer_than_t_max(method):
+@pytest.mark.parametrize("smoother", ["exact", "paper"])
+def test_blind_silence_longer_than_t_max(smoother):
     """Regression: a blind Eve in a trailing silence longer than t_max used to index past
     the stored powers P^0..P^t_max (IndexError). Her belief is the blind law μ0 P^m."""
     P = np.array([[0.3, 0.7], [0.6, 0.4]])
     mu0 = np.array([0.25, 0.75])
     m = EveModel(MarkovSource(P, mu0), TimingPolicy([1, 2], 2))
     y = [1, 0, 0, 0, 0, 0]
-    res = smooth(m, y, method=method, on_impossible="blind")
+    res = smooth(m, y, smoother=smoother, on_impossible="blind")
     want = np.stack([mu0 @ np.linalg.matrix_power(P, k) for k in range(len(y))])
     np.testing.assert_allclose(res.posteriors, want, atol=1e-14)
-    t = EveTracker(m, 1, method=method, on_impossible="blind")
+    t = EveTracker(m, 1, smoother=smoother, on_impossible="blind")
     for v in y[1:]:
         t.observe(bool(v))
     assert t.blind_steps == [2]
     np.testing.assert_allclose(t.beliefs(), want[[5, 4]], atol=1e-14)
-    tr = leakage_trace(m, y, 1, method=method, on_impossible="blind")
+    tr = leakage_trace(m, y, 1, smoother=smoother, on_impossible="blind")
     assert np.all(np.isfinite(tr.leakage)) and tr.blind_steps == (2,)
 
 
@@ -746,7 +747,7 @@ def test_paper_method_runs_and_differs_on_random_cases():
         n_diff += bool(np.abs(pa - ex).max() > 1e-6)
         if model.mu_entropy > 1e-9:
             tr = leakage_trace(model, y, 2, smoother="paper")
-            assert np.all(np.isfinite(tr.leakage)) and tr.method == "paper"
+            assert np.all(np.isfinite(tr.leakage)) and tr.smoother == "paper"
     assert n_diff >= 10
 
 
@@ -841,15 +842,18 @@ def test_bad_D_rejected(model, D):
             call()
 
 
-def test_bad_method_and_on_impossible_rejected(model):
+def test_bad_smoother_and_on_impossible_rejected(model):
     for call in (
-        lambda: smooth(model, [1, 1], method="exactly"),
-        lambda: leakage_trace(model, [1, 1], 1, method="Paper"),
-        lambda: EveTracker(model, 1, method=""),
-        lambda: leakage_distribution(model, 3, 1, method="brute"),
+        lambda: smooth(model, [1, 1], smoother="exactly"),
+        lambda: leakage_trace(model, [1, 1], 1, smoother="Paper"),
+        lambda: EveTracker(model, 1, smoother=""),
+        lambda: leakage_distribution(model, 3, 1, smoother="brute"),
     ):
-        with pytest.raises(ValueError, match="method"):
+        with pytest.raises(
+            InvalidArgument, match=r"^smoother must be one of 'exact', 'paper', got"
+        ) as exc:
             call()
+        assert exc.value.argument == "smoother"
     for call in (
         lambda: smooth(model, [1, 1], on_impossible="ignore"),
         lambda: leakage_trace(model, [1, 1], 1, on_impossible="Blind"),

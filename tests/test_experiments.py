@@ -1,28 +1,47 @@
-"""Integration tests of the simulator and the paper's experiments (issue: reproduction)."""
+"""Integration tests of the simulator and the paper's experiments (issue: reproduction).
+
+Statements about random episodes hold on every one of several seeds, or are statistical
+with their standard error; the exact figures (Fig. 2) are recomputed here from the
+definitions: an own value iteration for σ and an own per-step chain for H(τ) and the rate.
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
+from goeformal.countermeasures import ADE
+from goeformal.errors import InvalidArgument
+from goeformal.scheduling import TimingPolicy
 from goeformal.studies.episodes import (
     Config,
+    EpisodeResult,
     Setting,
     bob_for,
     figure2_table,
     grid_table,
     run_episodes,
+    setting_baselines,
     simulate,
 )
 
 SETTING = Setting()  # β = 1, θ = 32 (inverse reading), D = 5, L_min/L_max = 0.4/0.6
+N_SEEDS = 10  # independent episodes per policy; paired: the same state path for each
 
 
-def _episodes(kind: str, n: int = 3, steps: int = 200, setting: Setting = SETTING):
+def _simulate(kind: str, steps: int, rng: np.random.Generator, setting: Setting = SETTING):
     src, bob = bob_for(Config(setting, policy=kind, n_steps=steps))  # type: ignore[arg-type]
+    if isinstance(bob, ADE):  # ADE owns Eve's D and smoother
+        return simulate(src, bob, steps, rng, beta=setting.beta)
+    return simulate(src, bob, steps, rng, beta=setting.beta, D=setting.D,
+                    smoother=setting.smoother)
+
+
+def _episodes(kind: str, n: int = N_SEEDS, steps: int = 200, setting: Setting = SETTING):
     return [
-        simulate(src, bob, steps, np.random.default_rng([11, e]), beta=setting.beta,
-                 D=setting.D).summary(setting.l_max)
+        _simulate(kind, steps, np.random.default_rng([11, e]), setting).summary(setting.l_max)
         for e in range(n)
     ]
 
@@ -39,45 +58,116 @@ def test_periodic_polling_leaks_nothing(fig3_runs):
 
 
 def test_mpi_leaks_more_than_ade(fig3_runs):
-    mpi = np.mean([s["mean_leakage"] for s in fig3_runs["mpi"]])
-    ade = np.mean([s["mean_leakage"] for s in fig3_runs["ade"]])
-    assert mpi > ade + 0.2
+    # on every seed (the same state path for both), not only on average
+    for mpi, ade in zip(fig3_runs["mpi"], fig3_runs["ade"], strict=True):
+        assert mpi["mean_leakage"] > ade["mean_leakage"] + 0.2
 
 
 def test_ade_keeps_leakage_below_lmax_far_more_often_than_mpi(fig3_runs):
-    frac_ade = np.mean([s["above_lmax_fraction"] for s in fig3_runs["ade"]])
-    frac_mpi = np.mean([s["above_lmax_fraction"] for s in fig3_runs["mpi"]])
-    assert frac_ade < 0.5 * frac_mpi
+    for mpi, ade in zip(fig3_runs["mpi"], fig3_runs["ade"], strict=True):
+        assert ade["above_lmax_fraction"] < 0.5 * mpi["above_lmax_fraction"]
+
+
+def _paired(runs: dict, a: str, b: str) -> tuple[float, float]:
+    """Mean and standard error of the per-seed reward difference a - b."""
+    d = np.array([x["mean_reward"] - y["mean_reward"] for x, y in zip(runs[a], runs[b],
+                                                                        strict=True)])
+    return float(d.mean()), float(d.std(ddof=1)) / math.sqrt(d.size)
 
 
 def test_rewards_order_pp_ade_mpi(fig3_runs):
-    r = {k: np.mean([s["mean_reward"] for s in v]) for k, v in fig3_runs.items()}
-    assert r["mpi"] > r["pp"]
+    """Reward: PP <= ADE <= MPI (Figs. 5-6).
+
+    * PP < MPI exactly: the long-run average rewards of the two schedules (no sampling);
+    * ADE < MPI: the per-seed difference MPI - ADE (same state path) is positive by more
+      than 4 standard errors over the seeds; ADE pays for its privacy in reward;
+    * PP <= ADE: ADE is not worse than PP beyond sampling noise (one-sided, 4 standard
+      errors); on this setting ADE is periodic most of the time, so its long-run reward is
+      close to PP's and a strict order could not be claimed from 10 episodes.
+    """
+    bl = setting_baselines(SETTING)
+    assert bl.mpi_metrics.average_reward > bl.pp_metrics.average_reward + 0.05
+    gap, se = _paired(fig3_runs, "mpi", "ade")
+    assert gap > 4 * se and gap > 0
+    gap, se = _paired(fig3_runs, "ade", "pp")
+    assert gap > -4 * se
+    # and ADE really ran in both modes on these episodes (else it would just be PP or MPI)
+    frac = [s["periodic_fraction"] for s in fig3_runs["ade"]]
+    assert all(0.0 < f < 1.0 for f in frac)
 
 
 def test_episode_records_are_consistent():
     src, bob = bob_for(Config(SETTING, policy="mpi", n_steps=120))
     ep = simulate(src, bob, 120, np.random.default_rng(3), beta=1.0, D=5)
     assert ep.pulls[0]
+    # pulls follow σ exactly: own stepper (pull at 0, then σ(s) after each received s)
+    own = np.zeros(120, dtype=bool)
+    nxt = 0
+    for t, s in enumerate(ep.states):
+        if t == nxt:
+            own[t] = True
+            nxt = t + int(bob.sigma[s])
+    np.testing.assert_array_equal(ep.pulls, own)
+    # Bob's estimate: the state received at a pull, else the MAP of row s of P^Δ from own
+    # matrix powers (lowest index on ties), Δ the steps since the last pull
+    P = np.asarray(src.P)
+    est = np.empty(120, dtype=np.int64)
+    for t in range(120):
+        last = max(u for u in range(t + 1) if own[u])
+        row = np.linalg.matrix_power(P, t - last)[ep.states[last]]
+        est[t] = int(np.flatnonzero(row >= row.max() - 1e-15)[0])
+    np.testing.assert_array_equal(ep.estimates, est)
     # the realised reward is 1 - β at pulls and δ(s, ŝ) elsewhere
-    expect = np.where(ep.pulls, 0.0, (ep.estimates == ep.states).astype(float))
+    expect = np.where(own, 0.0, (est == ep.states).astype(float))
     np.testing.assert_array_equal(ep.rewards, expect)
-    # pulls follow σ exactly
-    t = np.flatnonzero(ep.pulls)
-    np.testing.assert_array_equal(np.diff(t), bob.sigma[ep.states[t[:-1]]])
     assert np.all(ep.eve_guess[-5:] == -1) and np.all(ep.eve_guess[:-5] >= 0)
 
 
 def test_same_seed_same_result_and_different_seed_differs():
-    src, bob = bob_for(Config(SETTING, policy="ade", n_steps=80))
-    a = simulate(src, bob, 80, np.random.default_rng(5), beta=1.0, D=5)
-    b = simulate(src, bob, 80, np.random.default_rng(5), beta=1.0, D=5)
-    c = simulate(src, bob, 80, np.random.default_rng(6), beta=1.0, D=5)
+    a = _simulate("ade", 80, np.random.default_rng(5))
+    b = _simulate("ade", 80, np.random.default_rng(5))
+    c = _simulate("ade", 80, np.random.default_rng(6))
+    assert a == b and (a == b) is True  # results compare field-wise, as a bool
     np.testing.assert_array_equal(a.leakage, b.leakage)
     assert not np.array_equal(a.states, c.states)
+    assert a != c
 
 
-CONFIGS = [Config(Setting(beta=b), policy=k, n_steps=60) for b in (0.6, 1.4) for k in ("pp", "mpi", "ade")]
+def test_episode_result_is_read_only():
+    ep = _simulate("mpi", 20, np.random.default_rng(1))
+    assert isinstance(ep, EpisodeResult)
+    for name in ("states", "pulls", "rewards", "leakage", "eve_guess", "mode"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(ep, name)[0] = 0
+
+
+def test_replayed_states_give_the_sampled_episode():
+    """simulate(states=x) replays a given path: it equals the episode that sampled x."""
+    for kind in ("mpi", "ade"):
+        sampled = _simulate(kind, 60, np.random.default_rng(8))
+        src, bob = bob_for(Config(SETTING, policy=kind, n_steps=60))  # type: ignore[arg-type]
+        kw = {} if kind == "ade" else {"D": SETTING.D}
+        replay = simulate(src, bob, 60, None, beta=SETTING.beta, states=sampled.states, **kw)
+        assert replay == sampled
+
+
+def test_ade_owns_D_and_smoother():
+    src, ade = bob_for(Config(SETTING, policy="ade", n_steps=10))
+    assert isinstance(ade, ADE) and ade.D == SETTING.D
+    for kw in ({"D": 3}, {"D": ade.D}, {"smoother": "exact"}, {"smoother": "paper"}):
+        with pytest.raises(InvalidArgument, match="ADE") as exc:
+            simulate(src, ade, 10, np.random.default_rng(0), beta=1.0, **kw)  # type: ignore[arg-type]
+        assert exc.value.argument == next(iter(kw))
+    # for a fixed timing policy D is required, and named
+    pol = TimingPolicy.periodic(2, src.n_states, SETTING.t_max)
+    with pytest.raises(InvalidArgument) as exc:
+        simulate(src, pol, 10, np.random.default_rng(0), beta=1.0)
+    assert exc.value.argument == "D"
+
+
+CONFIGS = [
+    Config(Setting(beta=b), policy=k, n_steps=60) for b in (0.6, 1.4) for k in ("pp", "mpi", "ade")
+]
 
 
 def test_sweep_is_identical_for_one_and_two_workers():
@@ -104,16 +194,122 @@ def test_bad_sweep_arguments_name_the_argument():
     with pytest.raises(ValueError, match="n_episodes"):
         run_episodes(CONFIGS[:1], 0, 0)
     src, bob = bob_for(CONFIGS[2])
-    with pytest.raises(ValueError, match="D"):
+    with pytest.raises(InvalidArgument, match="D") as exc:
         simulate(src, bob, 10, np.random.default_rng(0), beta=1.0, D=3)
+    assert exc.value.argument == "D"
+    with pytest.raises(InvalidArgument) as exc:
+        run_episodes(CONFIGS[:1], 0, 0)
+    assert exc.value.argument == "n_episodes"
 
 
-def test_figure2_matches_policy_metrics_bounds():
-    rows = figure2_table(thetas=(1.0, 32.0), betas=(0.2, 1.0, 2.0))
+# --------------------------------------------------------------------------- Fig. 2, exact
+
+
+def _own_powers(P: np.ndarray, T: int) -> np.ndarray:
+    out = [np.eye(P.shape[0])]
+    for _ in range(T):
+        out.append(out[-1] @ P)
+    return np.array(out)
+
+
+def _own_stationary(A: np.ndarray) -> np.ndarray:
+    """The unique stationary law of A (left eigenvector of the one eigenvalue 1)."""
+    w, v = np.linalg.eig(A.T)
+    ones = np.flatnonzero(np.abs(w - 1.0) < 1e-9)
+    assert ones.size == 1, "stationary law not unique"
+    pi = np.real(v[:, ones[0]])
+    return pi / pi.sum()
+
+
+def _own_optimum(P, beta, gamma, T, iters=6000):
+    """Bob's optimal V*(s, Δ) by plain value iteration on the (s, Δ) MDP and its greedy
+    timing policy (ties towards waiting); asserts that no visited decision is a near tie,
+    so σ is determined."""
+    n = P.shape[0]
+    pw = _own_powers(P, T)
+    m = pw[1:].max(axis=2).T  # m[s, Δ-1]
+    V = np.zeros((n, T))
+    for _ in range(iters):
+        pull = 1.0 - beta + gamma * np.einsum("dsj,j->sd", pw[1:], V[:, 0])
+        wait = np.full((n, T), -np.inf)
+        wait[:, :-1] = m[:, :-1] + gamma * V[:, 1:]
+        V = np.maximum(pull, wait)
+    sigma = np.empty(n, dtype=np.int64)
+    for s in range(n):
+        for d in range(T):
+            assert abs(pull[s, d] - wait[s, d]) > 1e-7 or d == T - 1
+            if pull[s, d] > wait[s, d]:
+                sigma[s] = d + 1
+                break
+    return V, sigma, m
+
+
+def _own_figure2_point(src, beta: float, gamma: float, T: int) -> dict[str, float]:
+    """Fig. 2 quantities from the definitions, by a per-step chain over (s, a): s the last
+    received state, a = 0..σ(s)-1 the steps since it was received (a = 0 at the pull)."""
+    P, mu0 = np.asarray(src.P), np.asarray(src.mu0)
+    n = P.shape[0]
+    V, sigma, m = _own_optimum(P, beta, gamma, T)
+    pw = _own_powers(P, T)
+    idx = {}
+    for s in range(n):
+        for a in range(sigma[s]):
+            idx[s, a] = len(idx)
+    A = np.zeros((len(idx), len(idx)))
+    for (s, a), i in idx.items():
+        if a + 1 < sigma[s]:
+            A[i, idx[s, a + 1]] = 1.0
+        else:
+            for s2 in range(n):
+                A[i, idx[s2, 0]] += pw[sigma[s], s, s2]
+    pi = _own_stationary(A)
+    at_pull = np.array([pi[idx[s, 0]] for s in range(n)])
+    rate = float(at_pull.sum())
+    tau = np.array([at_pull[sigma == k].sum() for k in range(1, T + 1)]) / rate
+    h_tau = -sum(p * math.log2(p) for p in tau if p > 0)
+    reward = rate * (1.0 - beta) + sum(
+        pi[i] * m[s, a - 1] for (s, a), i in idx.items() if a > 0
+    )
+    mu = _own_stationary(P)
+    mbar = mu @ m  # PP from the stationary law: every epoch starts from μ (μ0 = μ here)
+    pp_avg = [(1.0 - beta + mbar[: k - 1].sum()) / k for k in range(1, T + 1)]
+    pp_disc = [
+        1.0 - beta + gamma * (gamma ** np.arange(k - 1) @ mbar[: k - 1]
+                              + gamma ** (k - 1) * (1.0 - beta)) / (1.0 - gamma**k)
+        for k in range(1, T + 1)
+    ]
+    best = next(k for k in range(T) if pp_avg[k] >= max(pp_avg) - 1e-9)  # ties: shorter
+    return {
+        "entropy_tau": h_tau,
+        "transmission_rate": rate,
+        "mpi_average_reward": float(reward),
+        "mpi_discounted": float(1.0 - beta + gamma * mu0 @ V[:, 0]),
+        "pp_average_reward": pp_avg[best],
+        "pp_period": best + 1,
+        "pp_discounted": pp_disc[best],
+    }
+
+
+def test_figure2_equals_the_definitions():
+    thetas, betas = (1.0, 32.0), (0.2, 1.0, 2.0)
+    rows = figure2_table(thetas=thetas, betas=betas)
+    assert [(r["theta"], r["beta"]) for r in rows] == [(t, b) for t in thetas for b in betas]
+    base = Setting()
     for r in rows:
+        assert r["theta_reading"] == "inverse"  # the default reading
+        src = setting_baselines(Setting(theta=r["theta"], beta=r["beta"])).problem.source
+        np.testing.assert_allclose(src.mu0, _own_stationary(np.asarray(src.P)), atol=1e-10)
+        want = _own_figure2_point(src, r["beta"], base.gamma, base.t_max)
+        for key in ("entropy_tau", "transmission_rate", "mpi_average_reward",
+                    "pp_average_reward", "mpi_discounted", "pp_discounted"):
+            assert r[key] == pytest.approx(want[key], abs=1e-8), (r["theta"], r["beta"], key)
+        assert r["pp_period"] == want["pp_period"]
         assert 0.0 <= r["entropy_tau"] <= np.log2(10) + 1e-12
         assert 0.1 - 1e-12 <= r["transmission_rate"] <= 1.0 + 1e-12
         assert r["mpi_discounted"] >= r["pp_discounted"] - 1e-9
+    # not vacuous: the grid has both a non-periodic MPI schedule (H(τ) > 0) and rates < 1
+    assert max(r["entropy_tau"] for r in rows) > 0.5
+    assert min(r["transmission_rate"] for r in rows) < 0.5
 
 
 def test_grid_table_has_every_point_and_metric():

@@ -1,15 +1,16 @@
 """Fuzzing of the public API (issue 9): bad inputs fail loudly, valid ones stay finite.
 
 Every public function and constructor of ``chains``, ``scheduling``, ``eavesdropping``,
-``countermeasures``, ``experiments`` and ``game`` is fed generated bad inputs (wrong shapes
-and dtypes, NaN/inf, negative or non-normalised probabilities, empty chains, parameters
-out of range, σ outside ``1..T_max``, observations impossible under the model). Each must
-raise ``ValueError`` (or its documented subclass ``ImpossibleObservationError``) whose
-message names the argument and the violated condition; nothing may come back NaN or
-silently clipped. One- and two-state chains, deterministic chains and chains with
+``countermeasures``, ``studies.episodes``, ``game`` and ``studies.game`` is fed generated
+bad inputs (wrong shapes and dtypes, NaN/inf, negative or non-normalised probabilities,
+empty chains, parameters out of range, σ outside ``1..T_max``, observations impossible
+under the model). Each must raise ``InvalidArgument`` (a ``ValueError``; or its subclass
+``ImpossibleObservationError``) whose ``.argument`` and message name the argument, the
+message also the violated condition; nothing may come back NaN or silently clipped.
+One- and two-state chains, deterministic chains and chains with
 transient states are *valid* and are run end to end (schedule, smoother, leakage), with
 every output checked finite. The leakage is undefined when ``H(μ) = 0`` (one-state chain,
-one absorbing state): it raises a ``ValueError`` naming ``mu_entropy``.
+one absorbing state): it raises an ``InvalidArgument`` naming ``mu_entropy``.
 
 Hypothesis runs derandomized with a bounded budget (``FUZZ`` below), so CI is reproducible
 and the whole file takes well under a minute on two cores.
@@ -34,8 +35,10 @@ from goeformal import game as gm
 from goeformal import scheduling as sch
 from goeformal.chains import MarkovSource
 from goeformal.eavesdropping import EveModel, ImpossibleObservationError
+from goeformal.errors import InvalidArgument
 from goeformal.scheduling import SchedulingProblem, TimingPolicy
 from goeformal.studies import episodes as ex
+from goeformal.studies import game as gsd
 
 FUZZ = settings(
     max_examples=100,
@@ -49,7 +52,7 @@ VALID = settings(FUZZ, max_examples=300)
 #: Words that state a violated condition in our error messages.
 CONDITION = re.compile(
     r"must|too large|too small|impossible|exceed|> ?max_|> ?limit|> ?BRUTE|undefined|"
-    r"more than|does not exist|different|not unique|not valid|needs|\bbut\b"
+    r"more than|does not exist|different|not unique|not valid|needs|\bbut\b|is required"
 )
 
 # --------------------------------------------------------------------------- fixtures
@@ -64,15 +67,26 @@ GAME2 = gm.TimingGame(SRC2, horizon=3, D=0, beta=0.5, epsilon=1.0, t_max=2)
 RNG = np.random.default_rng(0)
 
 
-def rejects(fn, *names: str, exc: type[Exception] = ValueError) -> str:
-    """``fn()`` raises ``exc`` (a ``ValueError``) naming one of ``names`` and a condition."""
+def _names(name: str, msg: str) -> bool:
+    return re.search(rf"(?<![A-Za-z_]){re.escape(name)}(?![A-Za-z])", msg) is not None
+
+
+def rejects(fn, *names: str, exc: type[Exception] = InvalidArgument,
+            argument: str | None = None) -> str:
+    """``fn()`` raises ``exc`` (an :class:`InvalidArgument`) whose message names one of
+    ``names`` and a condition, and whose ``.argument`` is ``argument`` if given, else one
+    of ``names`` or a parameter the message also names (a joint check such as
+    ``l_min <= l_max`` reports its first name)."""
     with pytest.raises(exc) as info:
         fn()
-    msg = str(info.value)
-    assert isinstance(info.value, ValueError)
-    assert any(re.search(rf"(?<![A-Za-z_]){re.escape(n)}(?![A-Za-z])", msg) for n in names), (
-        f"message does not name {names}: {msg!r}"
-    )
+    err = info.value
+    msg = str(err)
+    assert isinstance(err, InvalidArgument), f"{type(err).__name__}: {msg}"
+    assert any(_names(n, msg) for n in names), f"message does not name {names}: {msg!r}"
+    if argument is not None:
+        assert err.argument == argument, (err.argument, msg)
+    else:
+        assert err.argument in names or _names(err.argument, msg), (err.argument, names, msg)
     assert CONDITION.search(msg), f"message states no condition: {msg!r}"
     assert "\n" not in msg
     return msg
@@ -275,10 +289,13 @@ def test_bad_entropy_arguments_are_refused(data):
     rejects(lambda: ch.entropy_bits(data.draw(bad_distributions(n, kinds))), "p")
 
 
+OPEN_UNIT = bad_reals(0, 1, low_open=True, high_open=True)  # refused by a threshold in (0, 1)
+
+
 @pytest.mark.parametrize(
     ("call", "name", "strategy"),
     [
-        (lambda v: ch.mixing_time(P2, v), "eps", bad_reals(0, 1, low_open=True, high_open=True)),
+        (lambda v: ch.mixing_time(P2, v), "threshold", OPEN_UNIT),
         (lambda v: ch.mixing_time(P2, 0.25, max_steps=v), "max_steps", bad_ints(1)),
         (lambda v: ch.paper_chain(v, 2.0), "n_states", bad_ints(1)),
         (lambda v: ch.paper_chain(5, v), "theta", bad_reals(0, low_open=True)),
@@ -295,7 +312,7 @@ def test_bad_entropy_arguments_are_refused(data):
         (lambda v: ch.sample_path(SRC2, 5, v), "rng", st.one_of(st.none(), st.integers())),
         (lambda v: ch.sample_path(v, 5, RNG), "source", st.one_of(st.none(), st.just(P2))),
         (lambda v: SRC2.matrix_powers(v), "t_max", bad_ints(0)),
-        (lambda v: SRC2.summary(v), "eps", bad_reals(0, 1, low_open=True, high_open=True)),
+        (lambda v: SRC2.summary(v), "mixing_threshold", OPEN_UNIT),
     ],
     ids=lambda x: x if isinstance(x, str) else "",
 )
@@ -312,18 +329,21 @@ def test_chain_choices_and_files(tmp_path):
     rejects(lambda: ch.paper_chain(30, 2.0, rows="as-printed"), "P")
     rejects(lambda: MarkovSource([[1, 0], [0, 1]]), "P", "mu0")  # two classes, no μ0
     rejects(lambda: ch.stationary_distribution([[1, 0], [0, 1]]), "P", "mu0")
-    rejects(lambda: MarkovSource.from_file(tmp_path / "nope.json"), "chain file")
+    rejects(lambda: MarkovSource.from_file(tmp_path / "nope.json"), "chain file", argument="path")
     (tmp_path / "bad.json").write_text("{not json")
-    rejects(lambda: MarkovSource.from_file(tmp_path / "bad.json"), "chain file")
+    rejects(lambda: MarkovSource.from_file(tmp_path / "bad.json"), "chain file", argument="path")
     (tmp_path / "nop.json").write_text('{"Q": [[1]]}')
-    rejects(lambda: MarkovSource.from_file(tmp_path / "nop.json"), "chain file")
+    rejects(lambda: MarkovSource.from_file(tmp_path / "nop.json"), "chain file", argument="path")
     (tmp_path / "c.json").write_text('{"P": [[0.5, 0.6], [0.5, 0.5]]}')
     rejects(lambda: MarkovSource.from_file(tmp_path / "c.json"), "P")
     (tmp_path / "typo.json").write_text('{"P": [[1]], "mu_0": [1]}')  # not silently μ
-    assert "mu_0" in rejects(lambda: MarkovSource.from_file(tmp_path / "typo.json"), "chain file")
+    typo = rejects(lambda: MarkovSource.from_file(tmp_path / "typo.json"), "chain file",
+                   argument="path")
+    assert "mu_0" in typo
     (tmp_path / "text.npy").write_text("not an array")
-    rejects(lambda: MarkovSource.from_file(tmp_path / "text.npy"), "chain file")
-    assert "directory" in rejects(lambda: MarkovSource.from_file(tmp_path), "chain file")
+    rejects(lambda: MarkovSource.from_file(tmp_path / "text.npy"), "chain file", argument="path")
+    msg = rejects(lambda: MarkovSource.from_file(tmp_path), "chain file", argument="path")
+    assert "directory" in msg
 
 
 def test_dense_size_guards():
@@ -390,7 +410,8 @@ def test_bad_timing_policies_are_refused(data, t_max):
         (lambda v: TimingPolicy.periodic(1, v, 4), "n_states", bad_ints(1)),
         (lambda v: TimingPolicy.periodic(1, 3, v), "t_max", bad_ints(1)),
         (lambda v: SchedulingProblem(SRC2, beta=v), "beta", bad_reals(0)),
-        (lambda v: SchedulingProblem(SRC2, beta=1.0, gamma=v), "gamma", bad_reals(0, 1, high_open=True)),
+        (lambda v: SchedulingProblem(SRC2, beta=1.0, gamma=v), "gamma",
+         bad_reals(0, 1, high_open=True)),
         (lambda v: SchedulingProblem(SRC2, beta=1.0, gamma=0.9, t_max=v), "t_max", bad_ints(1)),
         (lambda v: SchedulingProblem(v, beta=1.0), "source", st.one_of(st.none(), st.just(P2))),
         (lambda v: sch.solve_mpi(PROB2, tol=v), "tol", bad_reals(0, low_open=True)),
@@ -602,9 +623,9 @@ def test_eavesdropping_wrong_objects_and_choices():
         rejects(lambda b=bad: ev.per_step_hmm(b), "model")
         rejects(lambda b=bad: ev.per_step_forward_backward(b, [1]), "hmm")
     rejects(lambda: EveModel(SRC2, TimingPolicy([1], 2)), "policy")
-    rejects(lambda: ev.leakage_trace(MODEL2, [1], 1, method="x"), "method")
+    rejects(lambda: ev.leakage_trace(MODEL2, [1], 1, smoother="x"), "smoother")
     rejects(lambda: ev.smooth(MODEL2, [1], on_impossible="x"), "on_impossible")
-    rejects(lambda: ev.leakage_distribution(MODEL2, 3, 1, method="x"), "method")
+    rejects(lambda: ev.leakage_distribution(MODEL2, 3, 1, smoother="x"), "smoother")
     rejects(lambda: ev.EveTracker(MODEL2, 1, dynamics=3), "dynamics")
     tr = ev.EveTracker(MODEL2, 1)
     rejects(lambda: tr.clone(tau_table=np.ones((3, 3), int)), "tau_table")
@@ -683,20 +704,22 @@ def test_bad_scalars_countermeasures(call, name, strategy, data):
 
 def test_countermeasures_wrong_objects_and_choices():
     rejects(lambda: cm.ADE(POL2, period=2, eve="psychic"), "eve")
-    rejects(lambda: cm.ADE(POL2, period=2, method="guess"), "method")
+    rejects(lambda: cm.ADE(POL2, period=2, smoother="guess"), "smoother")
     rejects(lambda: cm.predict_leakage(None, 1, None), "tracker")
     rejects(lambda: cm.predict_leakage(ev.EveTracker(MODEL2, 1), 1, [[9, 9]]), "tau_table")
     rejects(lambda: cm.make_eve_tracker(P2, POL2, 1), "source")
     rejects(lambda: cm.make_eve_tracker(SRC2, "mpi", 1), "bob")
     rejects(lambda: cm.make_eve_tracker(SRC1, POL2, 1), "policy")
     rejects(lambda: cm.make_eve_tracker(SRC2, cm.ADE(POL2, period=2, D=2), 5), "D")
-    rejects(lambda: cm.make_eve_tracker(SRC2, POL2, 1, method="x"), "method")
+    rejects(lambda: cm.make_eve_tracker(SRC2, cm.ADE(POL2, period=2), smoother="paper"),
+            "smoother")
+    rejects(lambda: cm.make_eve_tracker(SRC2, POL2, 1, smoother="x"), "smoother")
     chooser = cm.ade_chooser(SRC2, cm.ADE(POL2, period=2, D=1))
     rejects(lambda: chooser((1,), (0,)), "pull_times")
     rejects(lambda: chooser((0, 2), (0,)), "pull_times")
 
 
-# --------------------------------------------------------------------------- experiments
+# --------------------------------------------------------------------------- studies.episodes
 
 
 @pytest.mark.parametrize(
@@ -712,7 +735,7 @@ def test_countermeasures_wrong_objects_and_choices():
         ("l_max", bad_reals(0.4, 1)),
         ("theta_reading", st.text(max_size=3)),
         ("eve", st.text(max_size=3)),
-        ("method", st.text(max_size=3)),
+        ("smoother", st.text(max_size=3)),
         ("chain", st.one_of(st.integers(), st.floats(), st.lists(st.integers(), max_size=1))),
     ],
 )
@@ -769,8 +792,11 @@ def test_bad_arguments_experiments(call, name, strategy, data):
 def test_experiments_mismatches():
     rejects(lambda: ex.simulate(SRC1, POL2, 5, RNG, beta=1.0, D=1), "policy", "source")
     rejects(lambda: ex.simulate(SRC2, cm.ADE(POL2, period=2, D=2), 5, RNG, beta=1.0, D=1), "D")
+    rejects(lambda: ex.simulate(SRC2, cm.ADE(POL2, period=2), 5, RNG, beta=1.0,
+                                smoother="exact"), "smoother")  # ADE owns its smoother
+    rejects(lambda: ex.simulate(SRC2, POL2, 5, RNG, beta=1.0), "D")  # required for a policy
     rejects(lambda: ex.simulate(SRC2, POL2, 5, RNG, beta=1.0, D=1, states=[0, 1]), "states")
-    rejects(lambda: ex.simulate(SRC2, POL2, 5, RNG, beta=1.0, D=1, method="x"), "method")
+    rejects(lambda: ex.simulate(SRC2, POL2, 5, RNG, beta=1.0, D=1, smoother="x"), "smoother")
     cfg = ex.Config(ex.Setting(n_states=4), policy="mpi", n_steps=10)
     rejects(lambda: ex.run_episodes([cfg], 1, 0, backend="dask"), "scheduler")
     # a replayed path impossible under P: Eve's observation is impossible, not NaN
@@ -872,9 +898,11 @@ def test_game_wrong_objects_and_results_are_finite():
     for bad_tau in (0, 3, 1.0, "1", None, True):
         rejects(lambda b=bad_tau: gm.evaluate_history_dependent(GAME2, lambda t, s: b),
                 "chooser")
-    # payoffs too large to certify in float64
-    rejects(lambda: gm.TimingGame(SRC2, horizon=3, D=0, beta=1e20, epsilon=1.0, t_max=2), "beta")
-    rejects(lambda: gm.TimingGame(SRC2, horizon=3, D=0, beta=0.5, epsilon=1e12, t_max=2), "epsilon")
+    # payoffs too large to certify in float64: the larger of beta, epsilon is named
+    rejects(lambda: gm.TimingGame(SRC2, horizon=3, D=0, beta=1e20, epsilon=1.0, t_max=2), "beta",
+            argument="beta")
+    rejects(lambda: gm.TimingGame(SRC2, horizon=3, D=0, beta=0.5, epsilon=1e12, t_max=2),
+            "epsilon", argument="epsilon")
     # valid calls: finite values, passed certificates
     eq = gm.solve_equilibrium(GAME2)
     ee = gm.solve_equilibrium(GAME2, method="explicit")
@@ -887,7 +915,8 @@ def test_game_wrong_objects_and_results_are_finite():
 
 
 def test_game_size_guards():
-    big = gm.TimingGame(MarkovSource(ch.random_ergodic(6, 0)), horizon=4, D=1, beta=0.5, epsilon=1.0, t_max=6)
+    big = gm.TimingGame(MarkovSource(ch.random_ergodic(6, 0)), horizon=4, D=1, beta=0.5,
+                        epsilon=1.0, t_max=6)
     msg = rejects(lambda: gm.game_tables(big), "max_policies")
     assert "6^6 = 46656" in msg and "lower t_max or n_states" in msg
     rejects(lambda: gm.solve_equilibrium(big), "max_policies")
@@ -982,7 +1011,7 @@ def test_named_edge_chains_end_to_end(P):
             assert_finite(ev.brute_force_leakage(model, y[:6], D))
             assert_finite(ev.leakage_distribution(model, 5, D).values)
             ade = cm.ADE(pol, period=2, D=D)
-            ep = ex.simulate(src, ade, 10, np.random.default_rng(2), beta=0.5, D=D)
+            ep = ex.simulate(src, ade, 10, np.random.default_rng(2), beta=0.5)  # ADE owns D
             assert_finite(ep.leakage)
         else:
             rejects(lambda m=model, y=y, D=D: ev.leakage_trace(m, y, D), "mu_entropy")

@@ -86,8 +86,9 @@ BAD = [
     (("chain", "--theta", "nan"), "theta"),
     (("chain", "--theta", "-inf"), "theta"),
     (("chain", "--theta", "-1"), "theta"),
-    (("chain", "--eps", "0"), "eps"),
-    (("chain", "--eps", "1.5"), "eps"),
+    (("chain", "--mixing-threshold", "0"), "mixing_threshold"),
+    (("chain", "--mixing-threshold", "1.5"), "mixing_threshold"),
+    (("chain", "--eps", "0.5"), "--eps"),  # renamed --mixing-threshold: no such option
     (("chain", "--theta-reading", "bogus"), "--theta-reading"),
     (("chain", "--bogus"), "bogus"),
     (("chain", "extra"), "extra"),
@@ -107,7 +108,8 @@ BAD = [
     (("leakage", "--steps", "0"), "n_steps"),
     (("leakage", "--seed", "-1"), "seed"),
     (("leakage", "--policy", "ade"), "--policy"),
-    (("leakage", "--method", "x"), "--method"),
+    (("leakage", "--smoother", "x"), "--smoother"),
+    (("leakage", "--method", "exact"), "--method"),  # renamed --smoother: no such option
     (("leakage", "--states", "1"), "mu_entropy"),
     # game
     (("game", "--horizon", "0"), "horizon"),
@@ -128,7 +130,7 @@ BAD = [
     (("game", "--states", "2", "--tmax", "2", "--horizon", "60"), "max_observations"),
     # figure
     (("figure",), "which"),
-    (("figure", "1"), "which"),
+    (("figure", "1"), "WHICH"),
     (("figure", "3", "--seed", "-1"), "seed"),
     (("figure", "3", "--jobs", "0"), "jobs"),
     (("figure", "7", "--jobs", "-2"), "jobs"),
@@ -136,7 +138,7 @@ BAD = [
     (("figure", "7", "--backend", "dask"), "scheduler"),
     (("figure", "2", "--gamma", "2"), "gamma"),
     (("figure", "3", "--eve", "x"), "--eve"),
-    (("figure", "3", "--method", "x"), "--method"),
+    (("figure", "3", "--smoother", "x"), "--smoother"),
     (("figure", "3", "--theta-reading", "x"), "--theta-reading"),
     # reproduce
     (("reproduce", "--jobs", "0"), "jobs"),
@@ -216,7 +218,8 @@ def test_debug_shows_the_traceback(capsys):
 NUMERIC = [
     ("chain", "--states", "n_states", st.integers(max_value=0)),
     ("chain", "--theta", "theta", st.floats(max_value=0.0) | st.just(math.nan)),
-    ("chain", "--eps", "eps", st.floats(max_value=0.0) | st.floats(min_value=1.0)),
+    ("chain", "--mixing-threshold", "mixing_threshold",
+     st.floats(max_value=0.0) | st.floats(min_value=1.0)),
     ("schedule", "--beta", "beta",
      st.floats(max_value=-1e-300) | st.sampled_from([math.nan, math.inf])),
     ("schedule", "--gamma", "gamma", st.floats(min_value=1.0) | st.floats(max_value=-1e-300)),
@@ -232,6 +235,10 @@ NUMERIC = [
 ]
 
 
+#: Options checked jointly: ``--l-max`` below ``--l-min`` is refused as l_min <= l_max.
+PAIRED = {"--l-max": ("--l-max", "--l-min")}
+
+
 @pytest.mark.parametrize(("cmd", "option", "name", "values"), NUMERIC,
                          ids=[f"{c} {o}" for c, o, _, _ in NUMERIC])
 @FUZZ
@@ -245,6 +252,8 @@ def test_fuzzed_numeric_options(capsys, tmp_path_factory, cmd, option, name, val
         args += ["--out", str(tmp_path_factory.mktemp("out"))]
     rc, out, err = run(capsys, *args)
     assert_one_line_error(rc, out, err, name, option)
+    # the refused argument (InvalidArgument.argument) is named as the command's option
+    assert err.startswith(tuple(f"error: {o}: " for o in PAIRED.get(option, (option,)))), err
 
 
 # --------------------------------------------------------------------------- JSON output
@@ -388,12 +397,12 @@ def test_ctrl_c_during_reproduce(tmp_path, jobs, after, whole_group):
 TABLES = """
 import hashlib, sys
 from pathlib import Path
-from goeformal.cli import _write_csv
+from goeformal.studies.files import write_csv
 from goeformal.studies.episodes import figure2_table, grid_table
 out, jobs = Path(sys.argv[1]), int(sys.argv[2])
 thetas, betas = (2.0, 32.0), (0.6, 1.4)
-_write_csv(figure2_table(thetas, betas), out / "fig2.csv")
-_write_csv(grid_table(2, 40, 7, thetas=thetas, betas=betas, jobs=jobs), out / "grid.csv")
+write_csv(figure2_table(thetas, betas), out / "fig2.csv")
+write_csv(grid_table(2, 40, 7, thetas=thetas, betas=betas, jobs=jobs), out / "grid.csv")
 for name in ("fig2.csv", "grid.csv"):
     print(name, hashlib.sha256((out / name).read_bytes()).hexdigest())
 """

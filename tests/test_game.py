@@ -1,7 +1,11 @@
 """Tests of goeformal.game: the finite timing game, its LPs, the entropy game, benchmarks.
 
 Oracles used (none shares code with the module under test):
-* brute-force enumeration of all |S|^N state paths with scheduling.pull_pattern;
+* brute-force enumeration of all |S|^N state paths with scheduling.pull_pattern, and
+  with a stepper written here (history-dependent choosers, and every scheduler's guarantee
+  in the benchmark);
+* the per-step HMM's transition matrix written entry by entry from its definition;
+* a count of Bob's policies and Eve's information sets by that enumeration (scaling study);
 * nashpy's linear program and pygambit's exact rational lp_solve on the explicit matrix;
 * a 1-D bounded scalar search for the entropy game restricted to two policies.
 """

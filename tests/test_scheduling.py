@@ -26,6 +26,7 @@ from goeformal.scheduling import (
     optimal_timing,
     policy_iteration,
     policy_metrics,
+    pull_pattern,
     solve_mpi,
 )
 
@@ -621,7 +622,9 @@ def test_epoch_and_step_partial_evaluation_agree(seed):
     rng = np.random.default_rng([77, seed])
     S, T = int(rng.integers(2, 6)), int(rng.integers(2, 6))
     src = MarkovSource(random_ergodic(S, rng))
-    prob = SchedulingProblem(src, beta=float(rng.uniform(0, 2)), gamma=float(rng.uniform(0.5, 0.97)), t_max=T)
+    prob = SchedulingProblem(
+        src, beta=float(rng.uniform(0, 2)), gamma=float(rng.uniform(0.5, 0.97)), t_max=T
+    )
     a = solve_mpi(prob, evaluation="epoch")
     b = solve_mpi(prob, evaluation="step")
     exact = policy_iteration(prob).values
@@ -665,3 +668,212 @@ def test_optimal_timing_refuses_an_unconverged_mpi():
     with pytest.raises(RuntimeError, match=r"policy_iteration did not converge: max_iter reached"):
         policy_iteration(prob, max_iter=1).require_converged()
     assert solve_mpi(prob).tolerance == DEFAULT_TOL
+
+
+# --------------------------------------------------------------------------- result protocol
+
+
+def test_results_compare_as_bool_and_are_read_only():
+    pr = SchedulingProblem(paper_chain(12, 4), beta=0.8, gamma=0.9, t_max=6)
+    a, b = solve_mpi(pr), solve_mpi(pr)
+    assert (a == b) is True
+    assert (a != b) is False
+    assert (solve_mpi(pr, m=0) == a) is False  # other iteration count: a different record
+    assert (policy_iteration(pr) == a) is False
+    for arr in (a.values, a.pull, a.sigma):
+        first = (0,) * arr.ndim
+        with pytest.raises(ValueError, match="read-only"):
+            arr[first] = arr[first]
+        with pytest.raises(ValueError, match="read-only"):
+            arr[...] = 0
+    with pytest.raises(AttributeError):
+        a.values = np.zeros_like(a.values)  # type: ignore[misc]  # frozen dataclass
+    met = policy_metrics(pr, a.policy)
+    assert (met == policy_metrics(pr, a.policy)) is True
+    with pytest.raises(ValueError, match="read-only"):
+        met.epoch_law[0] = 1.0
+    with pytest.raises(TypeError):
+        hash(a)  # results hold arrays: unhashable, like arrays
+    assert a.success and a.status == "converged" and a.message == "span stopping rule met"
+
+
+def test_matrix_powers_are_shared_and_read_only():
+    src = MarkovSource(random_ergodic(3, seed=4))
+    pw = src.matrix_powers(5)
+    with pytest.raises(ValueError, match="read-only"):
+        pw[1, 0, 0] = 0.0
+    np.testing.assert_allclose(src.matrix_powers(8)[:6], pw, rtol=0, atol=0)
+    np.testing.assert_allclose(src.matrix_powers(8), own_powers(np.asarray(src.P), 8),
+                               rtol=0, atol=1e-15)
+
+
+# --------------------------------------------------------------------------- signatures
+
+
+def test_scheduling_problem_is_keyword_only_after_source(src2):
+    with pytest.raises(TypeError):
+        SchedulingProblem(src2, 1.0, 0.9, 10)  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        SchedulingProblem(src2, 1.0)  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        SchedulingProblem(src2)  # type: ignore[call-arg]  # beta has no default
+    pr = SchedulingProblem(src2, beta=1.0, gamma=0.9, t_max=10)
+    assert (pr.beta, pr.gamma, pr.t_max) == (1.0, 0.9, 10)
+
+
+def _invalid_calls():
+    from goeformal.chains import mixing_time, sample_path
+    from goeformal.eavesdropping import EveModel, EveTracker, leakage_trace, smooth
+
+    src = MarkovSource([[0.9, 0.1], [0.4, 0.6]])
+    pol = TimingPolicy([1, 2], 2)
+    model = EveModel(src, pol)
+    pr = SchedulingProblem(src, beta=1.0, t_max=2)
+    return [
+        ("beta", lambda: SchedulingProblem(src, beta=-1.0)),
+        ("gamma", lambda: SchedulingProblem(src, beta=1.0, gamma=1.0)),
+        ("t_max", lambda: SchedulingProblem(src, beta=1.0, t_max=0)),
+        ("source", lambda: SchedulingProblem([[1.0]], beta=1.0)),
+        ("sigma", lambda: TimingPolicy([0, 1], 2)),
+        ("period", lambda: TimingPolicy.periodic(3, 2, 2)),
+        ("tol", lambda: solve_mpi(pr, tol=0.0)),
+        ("evaluation", lambda: solve_mpi(pr, evaluation="sideways")),
+        ("policy", lambda: evaluate_timing(pr, TimingPolicy([1, 2, 1], 2))),
+        ("states", lambda: pull_pattern([0, 5], pol)),
+        ("P", lambda: MarkovSource([[0.5, 0.4], [0.5, 0.5]])),
+        ("mu0", lambda: MarkovSource([[0.5, 0.5], [0.5, 0.5]], [0.5, 0.6])),
+        ("theta_reading", lambda: paper_chain(30, 2.0, theta_reading="inverted")),
+        ("threshold", lambda: mixing_time(src.P, threshold=0.0)),
+        ("n_steps", lambda: sample_path(src, 0, np.random.default_rng(0))),
+        ("D", lambda: EveTracker(model, -1)),
+        ("smoother", lambda: smooth(model, [1, 1], smoother="magic")),
+        ("pulls", lambda: leakage_trace(model, [0, 1], 1)),
+        ("pulls", lambda: smooth(model, [1, 1, 1, 1, 0, 0, 0])),  # impossible pattern
+    ]
+
+
+@pytest.mark.parametrize("index", range(19))
+def test_invalid_argument_names_the_parameter(index):
+    from goeformal.errors import InvalidArgument
+
+    name, call = _invalid_calls()[index]
+    with pytest.raises(InvalidArgument) as exc:
+        call()
+    assert exc.value.argument == name
+    assert isinstance(exc.value, ValueError)
+    assert name in str(exc.value)
+
+
+def test_invalid_call_table_is_complete():
+    assert len(_invalid_calls()) == 19
+
+
+# --------------------------------------------------------------------------- best periodic
+
+
+def _own_periodic_average(P: np.ndarray, mu: np.ndarray, beta: float, T: int) -> np.ndarray:
+    """avg(k) = (1 - β + sum_{Δ<k} μ·m(Δ)) / k, from own matrix powers (μ0 = μ)."""
+    mbar = mu @ own_map_reward(P, T)
+    return np.array([(1.0 - beta + mbar[: k - 1].sum()) / k for k in range(1, T + 1)])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_best_periodic_equals_per_period_exact_evaluation(seed):
+    rng = np.random.default_rng([31, seed])
+    src = MarkovSource(random_ergodic(3, rng))
+    beta = float(rng.uniform(0.0, 2.0))
+    T = 15
+    pr = SchedulingProblem(src, beta=beta, t_max=T)
+    pol, met = best_periodic(pr)
+    per_period = [policy_metrics(pr, TimingPolicy.periodic(k, 3, T)).average_reward
+                  for k in range(1, T + 1)]
+    own = _own_periodic_average(np.asarray(src.P), np.asarray(src.stationary), beta, T)
+    np.testing.assert_allclose(per_period, own, rtol=0, atol=1e-12)
+    best = int(np.flatnonzero(own >= own.max() - 1e-9)[0]) + 1  # ties: shorter period
+    assert pol == TimingPolicy.periodic(best, 3, T)
+    assert met.average_reward == pytest.approx(own[best - 1], abs=1e-12)
+    assert met == policy_metrics(pr, pol)
+
+
+def test_best_periodic_is_incremental_on_a_huge_t_max():
+    """t_max = 100000 on a 3-state ergodic chain finishes (one pass over the periods; a
+    per-period evaluation would cost O(t_max^2)) and equals the exact per-period search.
+
+    Why the search on 1..12 decides it: μ·m(Δ) is non-increasing in Δ
+    (max_j P^(Δ+1)[s, j] <= (P m(Δ))(s)), so for k > K the average of period k is a mean of
+    avg(K) and terms <= μ·m(K); once the best average exceeds μ·m(K), no period beyond K
+    can beat it. K = 400 is checked here with own matrix powers."""
+    P = np.array([[0.8, 0.15, 0.05], [0.1, 0.7, 0.2], [0.3, 0.2, 0.5]])
+    src = MarkovSource(P)
+    big = SchedulingProblem(src, beta=0.3, t_max=100_000)
+    pol, met = best_periodic(big)
+    small = SchedulingProblem(src, beta=0.3, t_max=12)
+    per_period = [policy_metrics(small, TimingPolicy.periodic(k, 3, 12)).average_reward
+                  for k in range(1, 13)]
+    k_small = int(np.argmax(per_period)) + 1
+    assert k_small < 12  # an interior optimum
+    K = 400
+    mu = np.asarray(src.stationary)
+    own = _own_periodic_average(P, mu, 0.3, K)
+    np.testing.assert_allclose(own[:12], per_period, rtol=0, atol=1e-12)
+    assert own.max() == pytest.approx(max(per_period), abs=1e-12)  # periods 13..400 lose
+    mbar = mu @ own_map_reward(P, K)
+    assert np.all(np.diff(mbar) <= 1e-15)
+    assert max(per_period) > mbar[-1] + 1e-6  # ...and so do periods 401..100000
+    assert int(pol.sigma[0]) == k_small and pol.t_max == 100_000
+    assert met.average_reward == pytest.approx(per_period[k_small - 1], abs=1e-12)
+
+
+def test_best_periodic_refuses_a_huge_t_max_on_a_periodic_chain():
+    from goeformal.chains import random_periodic
+    from goeformal.errors import InvalidArgument
+    from goeformal.scheduling import MAX_PERIODS_EVALUATED
+
+    src = MarkovSource(random_periodic(4, 2, seed=3))
+    assert src.period == 2
+    pr = SchedulingProblem(src, beta=0.5, t_max=MAX_PERIODS_EVALUATED + 1)
+    with pytest.raises(InvalidArgument, match=r"t_max must be <= MAX_PERIODS_EVALUATED") as exc:
+        best_periodic(pr)
+    assert exc.value.argument == "t_max"
+    # at a small t_max it is the per-period exact evaluation
+    small = SchedulingProblem(src, beta=0.5, t_max=6)
+    pol, met = best_periodic(small)
+    avgs = [policy_metrics(small, TimingPolicy.periodic(k, 4, 6)).average_reward
+            for k in range(1, 7)]
+    best = int(np.flatnonzero(np.array(avgs) >= max(avgs) - 1e-9)[0]) + 1
+    assert int(pol.sigma[0]) == best
+    assert met.average_reward == pytest.approx(avgs[best - 1], abs=1e-12)
+
+
+# --------------------------------------------------------------------------- the stepper
+
+
+def own_pull_loop(states, sigma) -> list[bool]:
+    """Bob following σ, written as a plain loop: a pull at step 0, then the next pull
+    σ(s) steps after each pull that received s."""
+    out, next_pull = [], 0
+    for t, s in enumerate(states):
+        if t == next_pull:
+            out.append(True)
+            next_pull = t + int(sigma[s])
+        else:
+            out.append(False)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_pull_pattern_equals_a_hand_written_loop(seed):
+    from goeformal.countermeasures import BobController
+    from goeformal.scheduling import follow
+
+    rng = np.random.default_rng([41, seed])
+    S, T = int(rng.integers(1, 7)), int(rng.integers(1, 9))
+    pol = TimingPolicy(rng.integers(1, T + 1, size=S), T)
+    x = rng.integers(0, S, size=int(rng.integers(1, 80)))  # any path, not only likely ones
+    want = own_pull_loop(x, pol.sigma)
+    got = pull_pattern(x, pol)
+    assert got.dtype == bool and got.tolist() == want
+    assert list(follow(x, lambda n, s: int(pol.sigma[s]))) == want
+    bob = BobController(MarkovSource(np.full((S, S), 1.0 / S)), pol)
+    assert list(bob.pulls(x)) == want
+    assert [t for t, _, _ in bob.decisions] == [t for t, y in enumerate(want) if y]

@@ -13,8 +13,8 @@ import numpy as np
 from goeformal.chains import MarkovSource, random_ergodic
 from goeformal.countermeasures import ADE, ade_chooser
 from goeformal.game import TimingGame
-from goeformal.studies.game import benchmark
 from goeformal.scheduling import SchedulingProblem, best_periodic, solve_mpi
+from goeformal.studies.game import benchmark
 
 
 def main(n_games: int = 60) -> None:
@@ -29,7 +29,8 @@ def main(n_games: int = 60) -> None:
         hi = lo + float(rng.choice([0.0, 0.2, 0.4]))
         eve = str(rng.choice(["naive", "aware"]))
         prob = SchedulingProblem(src, beta=beta, t_max=T)
-        ade = ADE(solve_mpi(prob).policy, period=int(best_periodic(prob)[0].sigma[0]), l_min=lo, l_max=hi, D=D, eve=eve)
+        ade = ADE(solve_mpi(prob).policy, period=int(best_periodic(prob)[0].sigma[0]),
+                  l_min=lo, l_max=hi, D=D, eve=eve)
         game = TimingGame(src, horizon=N, D=D, beta=beta, epsilon=eps, t_max=T)
         for payoff in ("accuracy", "entropy"):
             b = benchmark(game, chooser=ade_chooser(src, ade), payoff=payoff)

@@ -5,9 +5,11 @@ Regenerate the page with
 
     python docs/scripts/error_catalogue.py > docs/errors.md
 
-``tests/test_error_catalogue.py`` runs every row, checks that each is refused with a
-``ValueError`` (or subclass) whose message names the argument, and that docs/errors.md is
-this script's current output, so the page cannot drift from the code. The fuzz suite
+``tests/test_error_catalogue.py`` runs every row, checks that each is refused with an
+``InvalidArgument`` (a ``ValueError``) whose ``.argument`` is the row's argument and whose
+message names it, that each command line gives one ``error: ...`` line naming its option,
+and that docs/errors.md is this script's current output, so the page cannot drift from
+the code. The fuzz suite
 (tests/test_fuzz.py, tests/test_fuzz_cli.py) tries many more values per argument; this is
 the readable summary of what a user will see.
 """
@@ -15,18 +17,23 @@ the readable summary of what a user will see.
 from __future__ import annotations
 
 import io
+import tempfile
 from collections.abc import Callable
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 import goeformal.chains as ch
 import goeformal.countermeasures as cm
 import goeformal.eavesdropping as ev
-import goeformal.studies.episodes as ex
 import goeformal.game as gm
 import goeformal.scheduling as sch
+import goeformal.studies.episodes as ex
+import goeformal.studies.game as gsd
+from goeformal.studies import reproduce
+from goeformal.studies.reports import leakage_report
 
 NAN = float("nan")
 
@@ -34,9 +41,15 @@ NAN = float("nan")
 @dataclass(frozen=True)
 class Row:
     entry: str  # the entry point, as a user would call it
-    argument: str  # the argument the message must name
+    argument: str  # the refused argument: InvalidArgument.argument, named by the message
     bad: str  # the bad input, in words
     call: Callable[[], object]
+
+
+def _reproduce(**options: object) -> object:
+    """``reproduce`` into a scratch folder (the refusals come before anything is written)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        return reproduce(Path(tmp) / "out", **options)  # type: ignore[arg-type]
 
 
 def _rows() -> list[Row]:
@@ -49,6 +62,7 @@ def _rows() -> list[Row]:
     game = gm.TimingGame(src, horizon=3, D=1, beta=0.5, epsilon=0.5, t_max=2)
     tables = gm.game_tables(game)
     ade = cm.ADE(pol, period=2)
+    config = ex.Config(ex.Setting(), policy="pp", n_steps=10)
     return [
         # chains
         Row("MarkovSource(P)", "P", "rows summing to 1.1",
@@ -69,13 +83,18 @@ def _rows() -> list[Row]:
         Row("paper_chain(theta)", "theta", "-1", lambda: ch.paper_chain(5, -1.0)),
         Row("paper_chain(theta_reading)", "theta_reading", "'upside-down'",
             lambda: ch.paper_chain(5, 2.0, theta_reading="upside-down")),  # type: ignore[arg-type]
-        Row("mixing_time(P, eps)", "eps", "1.5", lambda: ch.mixing_time(P2, 1.5)),
+        Row("mixing_time(P, threshold)", "threshold", "1.5", lambda: ch.mixing_time(P2, 1.5)),
+        Row("MarkovSource.summary(mixing_threshold)", "mixing_threshold", "0",
+            lambda: src.summary(0.0)),
         Row("entropy_bits(p)", "p", "[0.5, NaN]", lambda: ch.entropy_bits([0.5, NAN])),
         Row("random_ergodic(n, seed)", "seed", "-1", lambda: ch.random_ergodic(3, -1)),
         Row("sample_path(source, n_steps, rng)", "rng", "the integer 0 (not a Generator)",
             lambda: ch.sample_path(src, 5, 0)),  # type: ignore[arg-type]
         # scheduling
-        Row("SchedulingProblem(beta)", "beta", "-0.1", lambda: sch.SchedulingProblem(src, beta=-0.1)),
+        Row("SchedulingProblem(source)", "source", "a list of rows (not a MarkovSource)",
+            lambda: sch.SchedulingProblem(P2.tolist(), beta=1.0)),  # type: ignore[arg-type]
+        Row("SchedulingProblem(beta)", "beta", "-0.1",
+            lambda: sch.SchedulingProblem(src, beta=-0.1)),
         Row("SchedulingProblem(beta)", "beta", "NaN", lambda: sch.SchedulingProblem(src, beta=NAN)),
         Row("SchedulingProblem(gamma)", "gamma", "1.0 (must be < 1)",
             lambda: sch.SchedulingProblem(src, beta=1.0, gamma=1.0)),
@@ -102,8 +121,8 @@ def _rows() -> list[Row]:
             lambda: ev.smooth(model, [0, 1])),
         Row("smooth(model, pulls)", "pulls", "[1, 0, 0, 0] (σ ≤ 3 forces a pull by step 3)",
             lambda: ev.smooth(model, [1, 0, 0, 0])),
-        Row("smooth(method)", "method", "'viterbi'",
-            lambda: ev.smooth(model, [1, 0], method="viterbi")),  # type: ignore[arg-type]
+        Row("smooth(smoother)", "smoother", "'viterbi'",
+            lambda: ev.smooth(model, [1, 0], smoother="viterbi")),  # type: ignore[arg-type]
         Row("leakage_trace(model, pulls, D)", "D", "-1",
             lambda: ev.leakage_trace(model, [1, 0, 1], -1)),
         Row("brute_force_posteriors(model, pulls)", "pulls", "40 steps (2^40 paths)",
@@ -111,29 +130,43 @@ def _rows() -> list[Row]:
         Row("leakage_distribution(model, n, D)", "n", "-1",
             lambda: ev.leakage_distribution(model, -1, 1)),
         # countermeasures
-        Row("ADE(l_min, l_max)", "l_min", "0.7 > l_max = 0.6", lambda: cm.ADE(pol, period=2, l_min=0.7, l_max=0.6)),
+        Row("ADE(l_min, l_max)", "l_min", "0.7 > l_max = 0.6",
+            lambda: cm.ADE(pol, period=2, l_min=0.7, l_max=0.6)),
         Row("ADE(period)", "period", "4 > t_max = 3", lambda: cm.ADE(pol, period=4)),
         Row("ADE(eve)", "eve", "'omniscient'",
             lambda: cm.ADE(pol, period=2, eve="omniscient")),  # type: ignore[arg-type]
         Row("ade_rule(xi, ...)", "xi", "2 (a mode is 0 or 1)",
             lambda: cm.ade_rule(2, 0.5, 0.1, 0.4, 0.6)),
         Row("make_eve_tracker(source, bob, D)", "D", "-2",
-            lambda: cm.make_eve_tracker(src, ade, -2)),
-        # experiments
+            lambda: cm.make_eve_tracker(src, pol, -2)),
+        Row("make_eve_tracker(source, bob, D)", "D", "any D with bob an ADE (ADE owns it)",
+            lambda: cm.make_eve_tracker(src, ade, 2)),
+        # studies
         Row("simulate(rng)", "rng", "the integer 0 (not a Generator)",
             lambda: ex.simulate(src, pol, 10, 0, beta=1.0, D=2)),  # type: ignore[arg-type]
         Row("simulate(n_steps)", "n_steps", "0",
             lambda: ex.simulate(src, pol, 0, rng, beta=1.0, D=2)),
+        Row("simulate(D)", "D", "omitted with bob a TimingPolicy",
+            lambda: ex.simulate(src, pol, 10, rng, beta=1.0)),
+        Row("simulate(smoother)", "smoother", "'paper' with bob an ADE (ADE owns it)",
+            lambda: ex.simulate(src, ade, 10, rng, beta=1.0, smoother="paper")),
         Row("Setting(l_min, l_max)", "l_min", "0.9 > l_max = 0.6",
             lambda: ex.Setting(l_min=0.9)),
         Row("run_episodes(jobs)", "jobs", "0",
-            lambda: ex.run_episodes([ex.Config(ex.Setting(), policy="pp", n_steps=10)], 1, 0, jobs=0)),
+            lambda: ex.run_episodes([config], 1, 0, jobs=0)),
         Row("run_episodes(backend)", "backend", "'spark'",
-            lambda: ex.run_episodes([ex.Config(ex.Setting(), policy="pp", n_steps=10)], 1, 0,
-                                    backend="spark")),  # type: ignore[arg-type]
+            lambda: ex.run_episodes([config], 1, 0, backend="spark")),  # type: ignore[arg-type]
+        Row("reproduce(figures)", "figures", "('9',)", lambda: _reproduce(figures=("9",))),
+        Row("reproduce(base)", "chain", "a Setting with a user chain, for Fig. 2",
+            lambda: _reproduce(figures=("2",), base=ex.Setting(chain="c.json"))),
+        Row("leakage_report(policy)", "policy", "'ade'",
+            lambda: leakage_report(prob, policy="ade", D=1, n_steps=5, seed=0,
+                                   smoother="exact")),
         # game
         Row("TimingGame(epsilon)", "epsilon", "-1",
             lambda: gm.TimingGame(src, horizon=3, D=1, beta=0.5, epsilon=-1.0, t_max=2)),
+        Row("TimingGame(epsilon)", "epsilon", "1e12 (payoffs too large to certify)",
+            lambda: gm.TimingGame(src, horizon=3, D=1, beta=0.5, epsilon=1e12, t_max=2)),
         Row("TimingGame(horizon)", "horizon", "0",
             lambda: gm.TimingGame(src, horizon=0, D=1, beta=0.5, epsilon=0.5, t_max=2)),
         Row("game_tables(max_policies)", "max_policies", "2 (the game has 4 policies)",
@@ -146,24 +179,36 @@ def _rows() -> list[Row]:
             lambda: gm.guaranteed_payoff(tables, [1.0, 1.0, 0.0, 0.0])),
         Row("solve_equilibrium(solver)", "solver", "'GUROBI'",
             lambda: gm.solve_equilibrium(game, solver="GUROBI")),  # type: ignore[arg-type]
+        Row("solve_equilibrium(method)", "method", "'dense'",
+            lambda: gm.solve_equilibrium(game, method="dense")),  # type: ignore[arg-type]
+        Row("studies.game.benchmark(payoff)", "payoff", "'regret'",
+            lambda: gsd.benchmark(game, payoff="regret")),  # type: ignore[arg-type]
         Row("solve_matrix_game(M)", "M", "a matrix with an inf",
             lambda: gm.solve_matrix_game(np.array([[1.0, np.inf], [0.0, 1.0]]))),
     ]
 
 
-CLI_CASES: tuple[tuple[str, ...], ...] = (
-    ("schedule", "--states", "4", "--beta", "-1"),
-    ("schedule", "--states", "4", "--gamma", "1"),
-    ("schedule", "--states", "0"),
-    ("chain", "--states", "4", "--theta", "nan"),
-    ("leakage", "--states", "4", "--steps", "0"),
-    ("leakage", "--states", "4", "--D", "-1"),
-    ("game", "--states", "9", "--tmax", "6"),
-    ("game", "--states", "2", "--epsilon", "-1"),
-    ("figure", "8"),
-    ("reproduce", "--jobs", "0"),
-    ("chain", "--chain", "no/such/file.npy"),
-    ("schedule", "--bogus"),
+#: (command line, the option its error line must name, or None: no option is at fault).
+CLI_CASES: tuple[tuple[tuple[str, ...], str | None], ...] = (
+    (("schedule", "--states", "4", "--beta", "-1"), "--beta"),
+    (("schedule", "--states", "4", "--gamma", "1"), "--gamma"),
+    (("schedule", "--states", "0"), "--states"),
+    (("schedule", "--states", "4", "--tmax", "0"), "--tmax"),
+    (("chain", "--states", "4", "--theta", "nan"), "--theta"),
+    (("chain", "--states", "4", "--mixing-threshold", "1.5"), "--mixing-threshold"),
+    (("chain", "--chain", "no/such/file.npy"), "--chain"),
+    (("leakage", "--states", "4", "--steps", "0"), "--steps"),
+    (("leakage", "--states", "4", "--D", "-1"), "--D"),
+    (("leakage", "--states", "1"), None),
+    (("game", "--states", "9", "--tmax", "6"), None),
+    (("game", "--states", "2", "--epsilon", "-1"), "--epsilon"),
+    (("game", "--states", "2", "--l-min", "0.9"), "--l-min"),
+    (("figure", "8"), "WHICH"),
+    (("figure", "7", "--backend", "dask"), "--scheduler"),
+    (("reproduce", "--jobs", "0"), "--jobs"),
+    (("reproduce", "--chain", "c.json"), "--chain"),
+    (("leakage", "--states", "4", "--smoother", "viterbi"), None),
+    (("schedule", "--bogus"), None),
 )
 
 
@@ -202,15 +247,21 @@ def render() -> str:
         "<!-- Generated by docs/scripts/error_catalogue.py; tests/test_error_catalogue.py "
         "fails when it is stale. -->",
         "",
-        "Every public entry point checks its input and raises `ValueError` (or a subclass) "
-        "whose message names the argument and the condition it breaks; nothing returns NaN "
-        "or a silently clipped result. `ImpossibleObservationError` (a `ValueError`) marks a "
-        "pull pattern the model cannot produce; pass `on_impossible=\"blind\"` to the "
-        "smoothers to fall back to the blind forecast instead. Below is one representative "
-        "bad input per argument and the first line of the message a user sees; the fuzz "
-        "suite (tests/test_fuzz.py) tries many more per argument. The command line turns "
-        "each of these into a one-line `error: ...` on stderr with exit status 1 (2 for a "
-        "malformed option), and 130 after Ctrl-C.",
+        "Every public entry point checks its input and raises "
+        "`goeformal.errors.InvalidArgument`, a `ValueError` whose `.argument` is the name "
+        "of the refused parameter and whose message names it and the condition it breaks; "
+        "nothing returns NaN or a silently clipped result. `ImpossibleObservationError` (an "
+        "`InvalidArgument` with `argument=\"pulls\"`) marks a pull pattern the model cannot "
+        "produce; pass `on_impossible=\"blind\"` to the smoothers to fall back to the blind "
+        "forecast instead. Below is one representative bad input per argument and the first "
+        "line of the message a user sees; the fuzz suite (tests/test_fuzz.py) tries many "
+        "more per argument.",
+        "",
+        "The command line turns each of these into a one-line `error: --option: message` on "
+        "stderr, the option being the command's spelling of `.argument` (`n_states` is "
+        "`--states`, `t_max` `--tmax`, `n_steps` `--steps`, a chain file's `path`, `P` or "
+        "`mu0` `--chain`, `x_y` `--x-y`), or `error: message` when no option is at fault; "
+        "the exit status is 1 (2 for a malformed option), and 130 after Ctrl-C.",
         "",
         "| entry point | argument | bad input | error |",
         "|---|---|---|---|",
@@ -227,7 +278,7 @@ def render() -> str:
         "| command | exit status | stderr |",
         "|---|---|---|",
     ]
-    for args in CLI_CASES:
+    for args, _option in CLI_CASES:
         rc, _out, err = cli_outcome(args)
         lines.append(f"| `goeformal {_cell(' '.join(args))}` | {rc} | `{_cell(err.strip())}` |")
     return "\n".join(lines) + "\n"

@@ -154,8 +154,8 @@ class TimingGame:
         object.__setattr__(self, "epsilon", check_real(self.epsilon, "epsilon", low=0.0))
         object.__setattr__(self, "t_max", check_int(self.t_max, "t_max", low=1))
         scale = self.horizon * (1.0 + self.beta + self.epsilon)
-        if scale > MAX_PAYOFF_SCALE:
-            raise InvalidArgument("beta",
+        if scale > MAX_PAYOFF_SCALE:  # name the larger of the two, the one to lower
+            raise InvalidArgument("beta" if self.beta >= self.epsilon else "epsilon",
                 f"beta and epsilon too large: payoffs of order horizon * (1 + beta + epsilon) "
                 f"= {scale:.3g} > MAX_PAYOFF_SCALE={MAX_PAYOFF_SCALE:g} cannot be certified in "
                 "float64; lower beta, epsilon or horizon"
