@@ -3,7 +3,10 @@
 * :mod:`~goeformal.game.model` — the game, its exact payoff tables, best responses;
 * :mod:`~goeformal.game.lp` — Dantzig's explicit LP, the compact LP, certificates;
 * :mod:`~goeformal.game.entropy` — the log-score (entropy) game, an exponential-cone program;
-* :mod:`~goeformal.game.history` — exact evaluation of history-dependent Bob strategies.
+* :mod:`~goeformal.game.history` — exact evaluation of history-dependent Bob strategies;
+* :mod:`~goeformal.game.sequence` — the sequence-form LP over every history-dependent Bob
+  strategy (the true optimum);
+* :mod:`~goeformal.game.solve` — :func:`solve_equilibrium`, the one entry point.
 
 Benchmarks against the value and the scaling study are experiments, in
 :mod:`goeformal.studies.game`. Definitions in ``docs/game.md``; the compact LP's proof in
@@ -18,5 +21,9 @@ from goeformal.game.lp import *  # noqa: F403
 from goeformal.game.lp import __all__ as _lp_all
 from goeformal.game.model import *  # noqa: F403
 from goeformal.game.model import __all__ as _model_all
+from goeformal.game.sequence import *  # noqa: F403
+from goeformal.game.sequence import __all__ as _sequence_all
+from goeformal.game.solve import *  # noqa: F403
+from goeformal.game.solve import __all__ as _solve_all
 
-__all__ = [*_model_all, *_lp_all, *_entropy_all, *_history_all]
+__all__ = [*_model_all, *_lp_all, *_entropy_all, *_history_all, *_sequence_all, *_solve_all]

@@ -37,8 +37,6 @@ from goeformal.errors import InvalidArgument
 from goeformal.game._quiet import quiet_stdout
 from goeformal.game.model import (
     GameTables,
-    TimingGame,
-    game_tables,
     guaranteed_payoff,
     mixture_support,
     payoff_against,
@@ -56,7 +54,6 @@ __all__ = [
     "payoff_matrix",
     "payoff_matrix_shape",
     "solve_compact",
-    "solve_equilibrium",
     "solve_explicit",
     "solve_matrix_game",
 ]
@@ -476,49 +473,3 @@ def solve_compact(
     dual = float(norm.dual_value)
     cert = certify(tables, primal, xs, q, primal=primal, dual=dual, tol=tol)
     return Equilibrium(primal, xs, q, cert, tables, "compact", solver, status)
-
-
-def solve_equilibrium(
-    game: TimingGame,
-    *,
-    method: Literal["compact", "explicit"] = "compact",
-    solver: LPSolver = "HIGHS",
-    tol: float = DEFAULT_TOL,
-    max_entries: int = DEFAULT_MAX_ENTRIES,
-    tables: GameTables | None = None,
-) -> Equilibrium:
-    """Certified equilibrium of the finite timing game (Theorem 1).
-
-    Parameters
-    ----------
-    game : TimingGame
-    method : {"compact", "explicit"}
-        ``"explicit"``: Dantzig's LP on the full payoff matrix (refused above
-        ``max_entries``); ``"compact"``: the epigraph LP of ``proofs/compact_lp.md``.
-    solver : {"HIGHS", "CLARABEL"}
-    tol : float
-        Certificate tolerance.
-    max_entries : int
-        Size limit of the explicit matrix.
-    tables : GameTables, optional
-        Precomputed :func:`~goeformal.game.game_tables` (all policies).
-
-    Examples
-    --------
-    >>> from goeformal.chains import MarkovSource
-    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.2, 0.8]]), horizon=3, D=0, beta=0.5,
-    ...                epsilon=1.0, t_max=2)
-    >>> a = solve_equilibrium(g, method="explicit")
-    >>> b = solve_equilibrium(g, method="compact")
-    >>> abs(a.value - b.value) < 1e-7, a.certificate.passed, b.certificate.passed
-    (True, True, True)
-    """
-    check_choice(method, "method", ("compact", "explicit"))
-    _check_solver(solver)
-    check_type(game, "game", TimingGame)
-    tab = game_tables(game) if tables is None else _check_tables(tables)
-    if tab.game is not game:
-        raise InvalidArgument("tables", "tables were computed for a different game")
-    if method == "explicit":
-        return solve_explicit(tab, solver=solver, tol=tol, max_entries=max_entries)
-    return solve_compact(tab, solver=solver, tol=tol)
