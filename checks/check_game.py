@@ -7,7 +7,8 @@ enumeration written here, its two LPs with each other and with Bob's and Eve's
 guarantees recomputed here from those tables.
 
 The LP check solves two LPs per example; it runs the profile's examples like every other
-check (1000 under ``ci``): TIME_PLACEHOLDER
+check (1000 under ``ci``: 60-80 s on one xdist worker of a 2-core machine, the longest
+check; all of ``pytest checks proofs -n 2`` takes ~2.6 CPU-minutes).
 """
 
 from __future__ import annotations

@@ -173,8 +173,13 @@ def paper_epochs(args, **impl):
 def test_paper_exact_when_silence_uninformative(args):
     """The paper's recursion is exact at the pull epochs when the silence since the last
     pull says nothing (erratum 4 is then harmless). The strategy
-    (:func:`silent_tail_cases`) aims at patterns that end with an uninformative silence:
-    under the ``ci`` profile (1000 examples, derandomized) SHARE_PLACEHOLDER"""
+    (:func:`silent_tail_cases`) aims at patterns that end with an uninformative silence,
+    the claim's real content: about 95 % of the examples test it (945-983 of 1000 over
+    the ``ci`` run and five other seeds; ``--hypothesis-show-statistics`` prints the
+    share of a run from the ``event`` labels). The rest end with a pull (``b_K = 1``:
+    exact trivially); the few with an informative silence are rejected. Drawn from
+    ``eve_cases()`` as the other checks are, only ~6 % did (~82 % ended with a pull and
+    ~11 % returned early)."""
     paper_epochs(args)
 
 

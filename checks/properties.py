@@ -178,6 +178,24 @@ def _closed_classes(M: np.ndarray) -> list[list[int]]:
     return classes
 
 
+def gth_stationary(Q: np.ndarray) -> np.ndarray:
+    """Stationary law of an irreducible stochastic block by the Grassmann–Taksar–Heyman
+    state reduction: no subtraction, so every entry keeps its relative accuracy even on
+    near-decomposable (near-deterministic) chains, where a linear solve loses digits
+    (an ``lstsq`` reference was off by 5e-9 relative there)."""
+    A = np.array(Q, dtype=float)
+    n = A.shape[0]
+    for k in range(n - 1, 0, -1):
+        out = A[k, :k].sum()  # the rate of leaving k towards the states not yet removed
+        A[:k, k] /= out
+        A[:k, :k] += np.outer(A[:k, k], A[k, :k])
+    pi = np.zeros(n)
+    pi[0] = 1.0
+    for k in range(1, n):
+        pi[k] = pi[:k] @ A[:k, k]
+    return pi / pi.sum()
+
+
 def cesaro_law(M: np.ndarray, x0: np.ndarray) -> np.ndarray:
     """``lim (1/N) sum_{t<N} x0 M^t``: on each closed class its stationary law, weighted by
     the probability of absorption into it from ``x0``."""
@@ -188,18 +206,17 @@ def cesaro_law(M: np.ndarray, x0: np.ndarray) -> np.ndarray:
     x0 = np.asarray(x0, dtype=float)
     law = np.zeros(k)
     for c in classes:
-        Q = M[np.ix_(c, c)]
-        A = np.vstack([Q.T - np.eye(len(c)), np.ones((1, len(c)))])
-        b = np.zeros(len(c) + 1)
-        b[-1] = 1.0
-        pi = np.linalg.lstsq(A, b, rcond=None)[0]
+        pi = gth_stationary(M[np.ix_(c, c)])
         w = x0[c].sum()
         if trans:
             T = M[np.ix_(trans, trans)]
             R = M[np.ix_(trans, c)].sum(axis=1)
             w += x0[trans] @ np.linalg.solve(np.eye(len(trans)) - T, R)
         law[c] += w * pi
-    return law
+    # The absorption probabilities from a start sum to 1; in floating point they may not
+    # (a transient state that leaves with probability ~1e-6 amplifies the round-off of its
+    # row sum a million times): renormalise.
+    return law / law.sum()
 
 
 def cesaro_average(M: np.ndarray, x0: np.ndarray, r: np.ndarray) -> float:
