@@ -37,6 +37,7 @@ SmootherOpt = StrEnum("SmootherOpt", {"exact": "exact", "paper": "paper"})
 EveOpt = StrEnum("EveOpt", {"naive": "naive", "aware": "aware"})
 PayoffOpt = StrEnum("PayoffOpt", {"accuracy": "accuracy", "entropy": "entropy"})
 GameMethodOpt = StrEnum("GameMethodOpt", {"compact": "compact", "explicit": "explicit"})
+BobOpt = StrEnum("BobOpt", {"history": "history", "stationary": "stationary"})
 SolverOpt = StrEnum("SolverOpt", {"HIGHS": "HIGHS", "CLARABEL": "CLARABEL"})
 BackendOpt = StrEnum("BackendOpt", {"local": "local", "dask": "dask"})
 
@@ -82,10 +83,9 @@ def _emit(obj: dict[str, Any], as_json: bool) -> None:
 @app.command()
 def chain(
     states: States = 30, theta: Theta = 32.0, theta_reading: ThetaReadingOpt = READING,
-    chain: ChainPath = None,
+    chain: ChainPath = None, json_out: Json = False,
     mixing_threshold: Annotated[float, typer.Option(help="TV threshold of the mixing time.")]
     = 0.25,
-    json_out: Json = False,
 ) -> None:
     """Summary of a chain: stationary law and entropy, period, irreducibility, mixing time."""
     _emit(_source(states, theta, theta_reading, chain).summary(mixing_threshold), json_out)
@@ -114,8 +114,7 @@ def leakage(
     policy: Annotated[PolicyOpt, typer.Option(help="Bob's policy.")] = PolicyOpt.mpi,
     steps: Annotated[int, typer.Option(help="Episode length.")] = 200,
     seed: Annotated[int, typer.Option(help="Seed of the episode.")] = 0,
-    smoother: SmootherArg = SmootherOpt.exact,
-    json_out: Json = False,
+    smoother: SmootherArg = SmootherOpt.exact, json_out: Json = False,
 ) -> None:
     """Eve's leakage L_E(n; D) over one simulated episode."""
     from goeformal.studies.reports import leakage_report
@@ -130,26 +129,27 @@ def leakage(
 def game(
     states: States = 3, theta: Theta = 32.0, theta_reading: ThetaReadingOpt = READING,
     beta: Beta = 1.0, gamma: Gamma = DEFAULT_GAMMA, tmax: Tmax = 3, chain: ChainPath = None,
-    horizon: Annotated[int, typer.Option(help="Horizon N (steps 0..N-1).")] = 6,
-    D: DOpt = 1,
+    horizon: Annotated[int, typer.Option(help="Horizon N (steps 0..N-1).")] = 6, D: DOpt = 1,
     epsilon: Annotated[float, typer.Option(help="Weight ε >= 0 of Eve's score.")] = 1.0,
     payoff: Annotated[PayoffOpt, typer.Option(help="Eve's score.")] = PayoffOpt.accuracy,
+    bob: Annotated[BobOpt | None, typer.Option(help="Bob's strategies: history-dependent "
+                   "(default if his tree fits) or stationary σ.")] = None,
     method: Annotated[GameMethodOpt, typer.Option(help="LP form.")] = GameMethodOpt.compact,
     solver: Annotated[SolverOpt, typer.Option(help="LP solver.")] = SolverOpt.HIGHS,
     l_min: Annotated[float, typer.Option(help="ADE's L_min.")] = 0.4,
     l_max: Annotated[float, typer.Option(help="ADE's L_max.")] = 0.6,
-    eve: EveArg = EveOpt.naive,
-    json_out: Json = False,
+    eve: EveArg = EveOpt.naive, json_out: Json = False,
 ) -> None:
-    """Exact equilibrium of the finite Bob–Eve game (Theorem 1) and the gaps of MPI, the
-    best PP, the best pure σ and ADE to its value (docs/game.md)."""
+    """Exact equilibrium of the finite Bob–Eve game over Bob's history-dependent (or stationary)
+    strategies; the price of stationarity; gaps of MPI, PP, best pure σ, ADE (docs/game.md)."""
     from goeformal.game import TimingGame
     from goeformal.studies.game import game_report
 
     src = _source(states, theta, theta_reading, chain)
     g = TimingGame(src, horizon=horizon, D=D, beta=beta, epsilon=epsilon, t_max=tmax)
     _emit(game_report(g, gamma=gamma, l_min=l_min, l_max=l_max, eve=eve.value,
-                      method=method.value, solver=solver.value, payoff=payoff.value), json_out)
+                      bob=None if bob is None else bob.value, method=method.value,
+                      solver=solver.value, payoff=payoff.value), json_out)
 
 
 @contextmanager

@@ -239,18 +239,54 @@ def test_leakage_and_reproduce_share_the_default_theta_reading(capsys, monkeypat
 
 
 def test_game_json_keys_and_certificate(capsys):
-    rc, out, _ = run(capsys, "game", "--states", "3", "--tmax", "3", "--horizon", "6",
-                     "--D", "1", "--beta", "1", "--epsilon", "1", "--json")
+    args = ("game", "--states", "3", "--tmax", "3", "--horizon", "6", "--D", "1", "--beta", "1",
+            "--epsilon", "1", "--json")
+    rc, out, _ = run(capsys, *args)
     assert rc == 0
     d = json.loads(out)  # HiGHS's banner must not reach stdout
-    assert {"value", "bob_strategy", "certificate", "gaps", "ratios"} <= set(d)
+    assert {"value", "bob_class", "value_stationary", "value_history", "price_of_stationarity",
+            "bob_strategy", "bob_strategy_stationary", "certificate", "certificate_stationary",
+            "gaps", "ratios"} <= set(d)
     assert set(d["certificate"]) >= {"primal", "dual", "max_deviation_gain"}
-    assert d["certificate"]["passed"] is True
+    # the tree fits the size guard: Bob's history-dependent strategies are the default
+    assert d["bob_class"] == "history" and d["bob_fallback"] is None
+    assert d["game"]["method"] == "sequence-form" and d["game"]["n_sequences"] > 0
+    assert d["certificate"]["passed"] is True and d["certificate_stationary"]["passed"] is True
+    assert d["value"] == d["value_history"]
+    assert d["price_of_stationarity"] == pytest.approx(d["value"] - d["value_stationary"])
+    assert d["price_of_stationarity"] >= -1e-7
     for key in ("gaps", "ratios"):
         assert set(d[key]) == {"mpi", "pp", "best_pure", "ade"}
+    for k, g in d["guaranteed"].items():  # measured against the history value: never < 0
+        assert d["gaps"][k] == pytest.approx(d["value"] - g)
+        assert d["gaps"][k] >= -1e-7
+        r = d["ratios"][k]  # None unless the value is > 0
+        assert (r is None) == (not d["value"] > 0) and (r is None or r <= 1 + 1e-7)
+    assert abs(sum(d["bob_strategy_stationary"].values()) - 1) < 1e-6
+    for law in d["bob_strategy"].values():  # histories where Bob randomises
+        assert len(law) > 1 and abs(sum(law.values()) - 1) < 1e-6
+    assert isinstance(d["bob_description"], str)
+
+    rc, out, _ = run(capsys, *args, "--bob", "stationary")
+    s = json.loads(out)
+    assert rc == 0 and s["bob_class"] == "stationary" and s["game"]["method"] == "compact"
+    assert s["value"] == pytest.approx(d["value_stationary"], abs=1e-9)
+    assert s["value_history"] is None and s["price_of_stationarity"] is None
     # the best pure policy can never beat the value of the game over stationary σ
-    assert d["gaps"]["best_pure"] >= -1e-7
-    assert abs(sum(d["bob_strategy"].values()) - 1) < 1e-6
+    assert s["gaps"]["best_pure"] >= -1e-7
+    assert abs(sum(s["bob_strategy"].values()) - 1) < 1e-6
+
+
+def test_game_falls_back_to_stationary_above_the_tree_guard(capsys):
+    # 1.2e7 sequences > max_sequences: the default solves the stationary game and says why
+    args = ("game", "--states", "2", "--tmax", "2", "--horizon", "16")
+    rc, out, _ = run(capsys, *args, "--json")
+    d = json.loads(out)
+    assert rc == 0 and d["bob_class"] == "stationary" and d["value_history"] is None
+    assert "max_sequences" in d["bob_fallback"] and "--horizon" in d["bob_fallback"]
+    rc, out, err = run(capsys, *args, "--bob", "history")
+    assert rc == 1 and out == "" and err.startswith("error: Bob's tree has 1.199e+07"), err
+    assert "(--horizon, --states, --tmax)" in err
 
 
 def test_game_entropy_payoff_and_user_chain(tmp_path, capsys):

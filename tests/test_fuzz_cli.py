@@ -128,6 +128,11 @@ BAD = [
     (("game", "--eve", "x"), "--eve"),
     (("game", "--states", "12"), "max_policies"),  # size guard: 3^12 policies
     (("game", "--states", "2", "--tmax", "2", "--horizon", "60"), "max_observations"),
+    (("game", "--bob", "x"), "--bob"),
+    (("game", "--bob", "history", "--payoff", "entropy"), "--bob"),
+    # size guard of Bob's tree (1.2e7 sequences): names the options to lower
+    (("game", "--states", "2", "--tmax", "2", "--horizon", "16", "--bob", "history"),
+     "--horizon, --states, --tmax"),
     # figure
     (("figure",), "which"),
     (("figure", "1"), "WHICH"),
@@ -267,6 +272,8 @@ def test_fuzzed_numeric_options(capsys, tmp_path_factory, cmd, option, name, val
         ("schedule", "--states", "5", "--tmax", "3", "--json"),
         ("leakage", "--states", "5", "--steps", "3", "--D", "5", "--json"),  # η_E undefined
         ("game", "--states", "2", "--tmax", "2", "--horizon", "3", "--json"),
+        ("game", "--states", "2", "--tmax", "2", "--horizon", "3", "--bob", "stationary",
+         "--json"),
     ],
     ids=lambda v: " ".join(v),
 )
@@ -288,6 +295,7 @@ def test_game_json_subprocess_has_no_solver_banner(chains):
         assert res.stdout.count("\n") == 1
         d = json.loads(res.stdout)
         assert d["certificate"]["passed"] is True
+        assert d["bob_class"] == ("history" if not extra else "stationary")
         assert "HiGHS" not in res.stdout and "Running" not in res.stdout
 
 

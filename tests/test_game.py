@@ -506,7 +506,7 @@ def test_benchmark_guarantees_match_enumeration():
     def ade_like(times, states):
         return 3 if len(times) % 2 else 1 + states[-1]
 
-    out = benchmark(g, chooser=ade_like)
+    out = benchmark(g, chooser=ade_like, bob="stationary")  # the value over mixtures of σ
     json.dumps(out)
     for key in ("value", "bob_strategy", "certificate", "gaps", "ratios"):
         assert key in out

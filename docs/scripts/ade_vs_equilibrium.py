@@ -1,6 +1,7 @@
 """Can ADE (history-dependent) beat the equilibrium over stationary timing policies?
 
-Run: python docs/scripts/ade_vs_equilibrium.py  (about a minute). Random tiny games,
+Run: python docs/scripts/ade_vs_equilibrium.py  (about a minute). Random tiny games, against
+the value over stationary σ (`bob="stationary"`; against the history value no gap is < 0),
 fixed seeds; prints a JSON summary used in docs/game.md.
 """
 
@@ -33,7 +34,7 @@ def main(n_games: int = 60) -> None:
                   l_min=lo, l_max=hi, D=D, eve=eve)
         game = TimingGame(src, horizon=N, D=D, beta=beta, epsilon=eps, t_max=T)
         for payoff in ("accuracy", "entropy"):
-            b = benchmark(game, chooser=ade_chooser(src, ade), payoff=payoff)
+            b = benchmark(game, chooser=ade_chooser(src, ade), payoff=payoff, bob="stationary")
             rows.append({"game": i, "payoff": payoff, "beta": beta, "epsilon": eps,
                          "l_min": lo, "l_max": hi, "eve": eve, "value": b["value"],
                          **{f"gap_{k}": v for k, v in b["gaps"].items()},

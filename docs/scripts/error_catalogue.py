@@ -181,8 +181,14 @@ def _rows() -> list[Row]:
             lambda: gm.solve_equilibrium(game, solver="GUROBI")),  # type: ignore[arg-type]
         Row("solve_equilibrium(method)", "method", "'dense'",
             lambda: gm.solve_equilibrium(game, method="dense")),  # type: ignore[arg-type]
+        Row("bob_tree(max_sequences)", "max_sequences", "10 (Bob's tree has 24 sequences)",
+            lambda: gm.bob_tree(game, max_sequences=10)),
+        Row("solve_equilibrium(bob)", "bob", "'markov'",
+            lambda: gm.solve_equilibrium(game, bob="markov")),  # type: ignore[arg-type]
         Row("studies.game.benchmark(payoff)", "payoff", "'regret'",
             lambda: gsd.benchmark(game, payoff="regret")),  # type: ignore[arg-type]
+        Row("studies.game.benchmark(bob)", "bob", "'history' with payoff='entropy'",
+            lambda: gsd.benchmark(game, bob="history", payoff="entropy")),
         Row("solve_matrix_game(M)", "M", "a matrix with an inf",
             lambda: gm.solve_matrix_game(np.array([[1.0, np.inf], [0.0, 1.0]]))),
     ]
@@ -203,6 +209,8 @@ CLI_CASES: tuple[tuple[tuple[str, ...], str | None], ...] = (
     (("game", "--states", "9", "--tmax", "6"), None),
     (("game", "--states", "2", "--epsilon", "-1"), "--epsilon"),
     (("game", "--states", "2", "--l-min", "0.9"), "--l-min"),
+    (("game", "--states", "2", "--tmax", "2", "--horizon", "16", "--bob", "history"), None),
+    (("game", "--states", "2", "--bob", "history", "--payoff", "entropy"), "--bob"),
     (("figure", "8"), "WHICH"),
     (("figure", "7", "--backend", "dask"), "--scheduler"),
     (("reproduce", "--jobs", "0"), "--jobs"),

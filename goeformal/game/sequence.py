@@ -36,6 +36,7 @@ her behavioural ``q`` by backward induction over his tree. It passes iff their g
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -66,6 +67,10 @@ __all__ = [
 #: Largest number of Bob sequences :func:`bob_tree` will build (about 1 GB at the limit).
 DEFAULT_MAX_SEQUENCES = 3_000_000
 
+#: A realization-plan entry counts as played above this: HiGHS's vertex solutions carry
+#: exact zeros or round-off of ~1e-15 on unplayed sequences.
+PLAN_ATOL = 1e-9
+
 #: A history: ``(pull times, received states)``, both starting at step 0 / ``s(0)``.
 History = tuple[tuple[int, ...], tuple[int, ...]]
 
@@ -77,9 +82,10 @@ class BobTree(Result):
     Attributes
     ----------
     game : TimingGame
-    histories : tuple of History
-        Information set ``i``: ``(pull times, received states)``; parents come before
-        children.
+    infoset_pattern, infoset_state : ndarray of int, shape (n_infosets,)
+        Information set ``i`` (stored breadth first, parents before children): the id of
+        its pull steps in ``patterns`` and the last state received; :meth:`history` and
+        :attr:`histories` give ``(pull steps, received states)``.
     chance : ndarray, shape (n_infosets,)
         ``π(h)``, the chance probability of reaching each information set.
     parent : ndarray of int, shape (n_infosets,)
@@ -94,10 +100,13 @@ class BobTree(Result):
         Row ``i |S| + s``: the coefficient of ``r`` in ``J_r[observations[i], s]``.
     observations : tuple of (t, Pattern)
         Eve's information sets ``(t, o)`` reachable under some Bob strategy.
+    patterns : tuple of Pattern
+        The distinct pull-step tuples of Bob's histories.
     """
 
     game: TimingGame
-    histories: tuple[History, ...]
+    infoset_pattern: NDArray[np.int64]
+    infoset_state: NDArray[np.int64]
     chance: NDArray[np.float64]
     parent: NDArray[np.int64]
     seq_infoset: NDArray[np.int64]
@@ -105,10 +114,26 @@ class BobTree(Result):
     reward: NDArray[np.float64]
     joint: sp.csr_matrix
     observations: tuple[tuple[int, Pattern], ...]
+    patterns: tuple[Pattern, ...]
 
     @property
     def n_infosets(self) -> int:
-        return len(self.histories)
+        return int(self.infoset_state.size)
+
+    def history(self, i: int) -> History:
+        """Information set ``i`` as ``(pull steps, received states)``."""
+        states = []
+        j = int(i)
+        while j >= 0:
+            states.append(int(self.infoset_state[j]))
+            p = int(self.parent[j])
+            j = -1 if p < 0 else int(self.seq_infoset[p])
+        return self.patterns[int(self.infoset_pattern[i])], tuple(reversed(states))
+
+    @cached_property
+    def histories(self) -> tuple[History, ...]:
+        """Every information set as ``(pull steps, received states)`` (built on demand)."""
+        return tuple(self.history(i) for i in range(self.n_infosets))
 
     @property
     def n_sequences(self) -> int:
@@ -117,6 +142,14 @@ class BobTree(Result):
     @property
     def n_observations(self) -> int:
         return len(self.observations)
+
+    @cached_property
+    def levels(self) -> tuple[tuple[int, int], ...]:
+        """``(lo, hi)`` ranges of information sets with ``k`` pulls, ``k = 1, 2, ...``."""
+        depth = np.array([len(p) for p in self.patterns])[self.infoset_pattern]
+        cuts = np.flatnonzero(np.diff(depth)) + 1
+        bounds = np.concatenate([[0], cuts, [depth.size]])
+        return tuple((int(a), int(b)) for a, b in itertools.pairwise(bounds))
 
     @cached_property
     def first_sequence(self) -> NDArray[np.int64]:
@@ -171,6 +204,11 @@ def _check_sequences(game: TimingGame, max_sequences: int) -> int:
 def bob_tree(game: TimingGame, *, max_sequences: int = DEFAULT_MAX_SEQUENCES) -> BobTree:
     """Build Bob's tree and the exact sequence-form coefficients (module docstring).
 
+    Built level by level (level ``k``: the histories with ``k + 1`` pulls), vectorised
+    over the histories of a level: their chance probabilities, the laws of the states
+    Eve may still ask about (a window of the last ``D`` steps before the last pull, kept
+    exact by the bridge) and their patterns (ids of the tuples of pull steps).
+
     Raises
     ------
     InvalidArgument
@@ -184,84 +222,137 @@ def bob_tree(game: TimingGame, *, max_sequences: int = DEFAULT_MAX_SEQUENCES) ->
     >>> tree = bob_tree(g)
     >>> tree.n_infosets, tree.n_sequences, tree.n_observations
     (18, 24, 6)
+    >>> tree.histories[:3]                    # (pull steps, received states)
+    (((0,), (0,)), ((0,), (1,)), ((0, 1), (0, 0)))
     """
     check_type(game, "game", TimingGame)
     max_sequences = check_int(max_sequences, "max_sequences", low=1)
     _check_sequences(game, max_sequences)
-    N, T, S = game.horizon, game.t_max, game.n_states
-    powers = game.source.matrix_powers(T)
-    mapr = game.scheduling_problem.map_reward  # m[s, Δ-1]
-    wait_cum = np.concatenate([np.zeros((S, 1)), np.cumsum(mapr, axis=1)], axis=1)
+    N, T, S, D = game.horizon, game.t_max, game.n_states, game.D
+    Pw = game.source.matrix_powers(T)
+    wait_cum = np.concatenate(
+        [np.zeros((S, 1)), np.cumsum(game.scheduling_problem.map_reward, axis=1)], axis=1
+    )
     ends = np.array([game.observation_end(t) for t in range(N)])
     mu0 = np.asarray(game.source.mu0)
     rp = 1.0 - game.beta
-
-    histories: list[History] = []
-    chance: list[float] = []
-    parent: list[int] = []
-    for s in range(S):
-        if mu0[s] > 0:
-            histories.append(((0,), (s,)))
-            chance.append(float(mu0[s]))
-            parent.append(-1)
-    seq_infoset: list[int] = []
-    seq_tau: list[int] = []
-    reward: list[float] = []
-    obs_index: dict[tuple[int, Pattern], int] = {}
+    # patterns: id -> tuple of pull steps; children found through (parent id, new step)
+    patterns: list[tuple[int, ...]] = [(0,)]
+    child_pattern: dict[tuple[int, int], int] = {}
+    obs_key: list[NDArray[np.int64]] = []  # t * n_patterns_max + pattern id, per entry
+    # level arrays
+    roots = np.flatnonzero(mu0 > 0)
+    pat = np.zeros(roots.size, dtype=np.int64)
+    tk = np.zeros(roots.size, dtype=np.int64)
+    sk = roots.astype(np.int64)
+    pi = mu0[roots].astype(float)
+    par = np.full(roots.size, -1, dtype=np.int64)
+    win = np.zeros((roots.size, max(D, 1), S))  # law of s(t_k - D + d), d = 0..D-1
+    out = {k: [] for k in ("pat", "tk", "sk", "pi", "par", "seq_inf", "seq_tau", "rew")}
     rows: list[NDArray[np.int64]] = []
     cols: list[NDArray[np.int64]] = []
     vals: list[NDArray[np.float64]] = []
-    states_idx = np.arange(S)
-    i = 0
-    while i < len(histories):  # breadth first: children are appended after their parent
-        times, states = histories[i]
-        pi = chance[i]
-        tk, sk = times[-1], states[-1]
-        inside = min(T, N - 1 - tk)
-        taus = list(range(1, inside + 1)) + ([N - tk] if T > N - 1 - tk else [])
-        # the law of s(t) given h, for every t the sequences of h can cover
-        laws: dict[int, NDArray[np.float64]] = {}
-        for tau in taus:
-            j = len(seq_tau)
-            seq_infoset.append(i)
-            seq_tau.append(tau)
-            d = min(tau, N - tk)
-            reward.append(pi * (rp + float(wait_cum[sk, d - 1])))
-            # Eve's information sets covered: L_t in [t_k, t_k + τ)
-            for t in np.flatnonzero((ends >= tk) & (ends < tk + tau)):
-                t = int(t)
-                law = laws.get(t)
-                if law is None:
-                    law = laws[t] = _state_law(t, times, states, powers)
-                key = (t, times)
-                o = obs_index.setdefault(key, len(obs_index))
-                nz = np.flatnonzero(law)
-                rows.append(o * S + states_idx[nz])
-                cols.append(np.full(nz.size, j))
-                vals.append(pi * law[nz])
-            if tk + tau <= N - 1:
-                row = powers[tau, sk]
-                for s2 in np.flatnonzero(row > 0):
-                    histories.append(((*times, tk + tau), (*states, int(s2))))
-                    chance.append(pi * float(row[s2]))
-                    parent.append(j)
-        i += 1
-    K = len(obs_index)
+    n_inf = n_seq = 0
+    while pat.size:
+        n = pat.size
+        for key, arr in (("pat", pat), ("tk", tk), ("sk", sk), ("pi", pi), ("par", par)):
+            out[key].append(arr)
+        n_act = np.minimum(T, N - tk)  # τ = N - t_k merges every interval past the horizon
+        inf = np.repeat(np.arange(n), n_act)
+        start = np.concatenate([[0], np.cumsum(n_act)[:-1]])
+        tau = np.arange(inf.size) - np.repeat(start, n_act) + 1
+        seq = n_seq + np.arange(inf.size)
+        out["seq_inf"].append(n_inf + inf)
+        out["seq_tau"].append(tau)
+        out["rew"].append(pi[inf] * (rp + wait_cum[sk[inf], tau - 1]))
+        # Eve's joint: sequence (h, τ) covers the t with t_k <= L_t < t_k + τ
+        t_seq = tk[inf]
+        for t in range(N):
+            sel = np.flatnonzero((ends[t] >= t_seq) & (ends[t] < t_seq + tau))
+            if not sel.size:
+                continue
+            h = inf[sel]
+            age = t - tk[h]
+            law = np.empty((sel.size, S))
+            after = age >= 0
+            law[after] = Pw[age[after], sk[h[after]]]
+            before = ~after
+            law[before] = win[h[before], D + age[before]]
+            w = pi[h, None] * law
+            nz_i, nz_s = np.nonzero(w)
+            rows.append(nz_s)
+            obs_key.append(pat[h[nz_i]] + (t << 40))
+            cols.append(seq[sel[nz_i]])
+            vals.append(w[nz_i, nz_s])
+        # children: the pulls inside the horizon, one per state received
+        inside = np.flatnonzero(tk[inf] + tau <= N - 1)
+        if inside.size:
+            h, ta = inf[inside], tau[inside]
+            rowp = Pw[ta, sk[h]]  # (m, S) law of the state received
+            ci, cs = np.nonzero(rowp > 0)
+            hh, tt = h[ci], ta[ci]
+            new_t = tk[hh] + tt
+            pairs = np.stack([pat[hh], new_t], axis=1)
+            uniq, inv = np.unique(pairs, axis=0, return_inverse=True)
+            ids = np.empty(len(uniq), dtype=np.int64)
+            for u, (pp, nt) in enumerate(uniq.tolist()):
+                ids[u] = child_pattern.setdefault((pp, nt), len(patterns))
+                if ids[u] == len(patterns):
+                    patterns.append((*patterns[pp], nt))
+            new_win = np.empty((ci.size, max(D, 1), S))
+            if D:
+                steps = new_t[:, None] - D + np.arange(D)[None, :]  # (m', D) steps t
+                age = steps - tk[hh][:, None]
+                bridge = age >= 0
+                # bridge between the pull at t_k (state s_k) and the new one (state s')
+                m_idx, d_idx = np.nonzero(bridge)
+                a_ = age[m_idx, d_idx]
+                s0, s1, L = sk[hh][m_idx], cs[m_idx], tt[m_idx]
+                new_win[m_idx, d_idx] = (
+                    Pw[a_, s0] * Pw[L - a_, :, s1] / Pw[L, s0, s1][:, None]
+                )
+                m_idx, d_idx = np.nonzero(~bridge)
+                new_win[m_idx, d_idx] = win[hh[m_idx], D + age[m_idx, d_idx]]
+            new_pat = ids[inv.ravel()]
+            new_par = seq[inside][ci]
+            new_pi = pi[hh] * rowp[ci, cs]
+            new_sk, new_tk = cs.astype(np.int64), new_t
+        else:
+            new_pat = new_tk = new_sk = new_par = np.empty(0, dtype=np.int64)
+            new_pi = np.empty(0)
+            new_win = np.empty((0, max(D, 1), S))
+        n_inf += n
+        n_seq += inf.size
+        pat, tk, sk, pi, par, win = new_pat, new_tk, new_sk, new_pi, new_par, new_win
+    # Eve's information sets: the distinct (t, pattern) pairs, in order of appearance
+    keys = np.concatenate(obs_key)
+    uniq, first_at, inv = np.unique(keys, return_index=True, return_inverse=True)
+    order = np.argsort(first_at, kind="stable")
+    rank = np.empty(order.size, dtype=np.int64)
+    rank[order] = np.arange(order.size)
+    obs = rank[inv.ravel()]
+    K = uniq.size
     joint = sp.csr_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-        shape=(K * S, len(seq_tau)),
+        (np.concatenate(vals), (obs * S + np.concatenate(rows), np.concatenate(cols))),
+        shape=(K * S, n_seq),
     )
-    observations = tuple(sorted(obs_index, key=obs_index.__getitem__))
+    mask = (1 << 40) - 1
+    observations = tuple(
+        (int(k >> 40), patterns[int(k & mask)]) for k in uniq[order].tolist()
+    )
+    cat = {k: np.concatenate(v) for k, v in out.items()}
     return BobTree(
         game,
-        tuple(histories),
-        np.array(chance),
-        np.array(parent, dtype=np.int64),
-        np.array(seq_infoset, dtype=np.int64),
-        np.array(seq_tau, dtype=np.int64),
-        np.array(reward),
+        cat["pat"],
+        cat["sk"],
+        cat["pi"],
+        cat["par"],
+        cat["seq_inf"].astype(np.int64),
+        cat["seq_tau"].astype(np.int64),
+        cat["rew"],
         joint,
         observations,
+        tuple(patterns),
     )
 
 
@@ -298,7 +389,8 @@ def history_best_response(
     tree: BobTree, q: NDArray[np.float64]
 ) -> tuple[float, NDArray[np.float64]]:
     """Bob's best response to Eve's behavioural strategy ``q[(t, o), s]`` by backward
-    induction over his tree: ``(value, pure realization plan)``."""
+    induction over his tree: ``(value, pure realization plan)`` (ties: the first action,
+    i.e. the shortest interval)."""
     check_type(tree, "tree", BobTree)
     q = np.asarray(q, dtype=float)
     if q.shape != (tree.n_observations, tree.game.n_states):
@@ -306,27 +398,41 @@ def history_best_response(
             "q", f"q must have shape ({tree.n_observations}, {tree.game.n_states}), "
             f"got {q.shape}"
         )
-    coef = tree.reward - tree.game.epsilon * (tree.joint.T @ q.ravel())
-    n_i = tree.n_infosets
-    first = tree.first_sequence
-    below = np.zeros(tree.n_sequences)  # value of the subtrees after each sequence
-    value = np.empty(n_i)
-    best = np.empty(n_i, dtype=np.int64)
-    for i in range(n_i - 1, -1, -1):
-        lo, hi = first[i], first[i + 1]
-        cand = coef[lo:hi] + below[lo:hi]
-        k = int(np.argmax(cand))
-        best[i], value[i] = lo + k, cand[k]
-        p = tree.parent[i]
-        if p >= 0:
-            below[p] += value[i]
+    coef = tree.reward - tree.game.epsilon * np.asarray(tree.joint.T @ q.ravel()).ravel()
+    return _backward_induction(tree, coef)
+
+
+def _backward_induction(
+    tree: BobTree, coef: NDArray[np.float64]
+) -> tuple[float, NDArray[np.float64]]:
+    """``max_r coef·r`` over Bob's pure realization plans, vectorised by depth (the tree is
+    stored breadth first, so each depth is a contiguous block of information sets)."""
+    first, parent, levels = tree.first_sequence, tree.parent, tree.levels
+    below = np.zeros(tree.n_sequences)
+    value = np.empty(tree.n_infosets)
+    best = np.empty(tree.n_infosets, dtype=np.int64)
+    for lo, hi in reversed(levels):
+        s_lo, s_hi = first[lo], first[hi]
+        cand = coef[s_lo:s_hi] + below[s_lo:s_hi]
+        starts = first[lo:hi] - s_lo
+        v = np.maximum.reduceat(cand, starts)
+        counts = np.diff(first[lo : hi + 1])
+        pos = np.where(cand >= np.repeat(v, counts), np.arange(cand.size), cand.size)
+        best[lo:hi] = np.minimum.reduceat(pos, starts) + s_lo
+        value[lo:hi] = v
+        par = parent[lo:hi]
+        inner = par >= 0
+        if inner.any():  # parents: a contiguous block of the previous level's sequences
+            p, w = par[inner], v[inner]
+            base = int(p.min())
+            add = np.bincount(p - base, weights=w)
+            below[base : base + add.size] += add
     plan = np.zeros(tree.n_sequences)
-    for i in range(n_i):  # parents first: play the best action where the plan reaches
-        p = tree.parent[i]
-        if p < 0 or plan[p] > 0:
-            plan[best[i]] = 1.0
-    roots = tree.parent < 0
-    return float(value[roots].sum()), plan
+    for lo, hi in levels:  # parents first: play the best action where the plan reaches
+        par = parent[lo:hi]
+        reached = (par < 0) | (plan[np.maximum(par, 0)] > 0)
+        plan[best[lo:hi][reached]] = 1.0
+    return float(value[parent < 0].sum()), plan
 
 
 # --------------------------------------------------------------------------- equilibrium
@@ -368,7 +474,7 @@ class HistoryEquilibrium(CertifiedResult):
     def bob_strategy(self):  # type: ignore[override]
         return self.behavioural()
 
-    def behavioural(self, atol: float = 1e-9) -> dict[History, dict[int, float]]:
+    def behavioural(self, atol: float = PLAN_ATOL) -> dict[History, dict[int, float]]:
         """Bob's behavioural strategy: for every history his plan reaches with probability
         ``> atol``, the law of his next interval ``{τ: probability}`` (``τ = N - t_k`` is
         "no pull before the horizon")."""
@@ -376,15 +482,13 @@ class HistoryEquilibrium(CertifiedResult):
         r = self.plan
         first = tree.first_sequence
         out: dict[History, dict[int, float]] = {}
-        for i, h in enumerate(tree.histories):
-            p = tree.parent[i]
-            reach = 1.0 if p < 0 else float(r[p])
-            if reach <= atol:
-                continue
+        reach_all = np.where(tree.parent < 0, 1.0, r[np.maximum(tree.parent, 0)])
+        for i in np.flatnonzero(reach_all > atol):
+            reach = float(reach_all[i])
             lo, hi = first[i], first[i + 1]
             law = {int(tree.seq_tau[j]): float(r[j] / reach) for j in range(lo, hi)
                    if r[j] / reach > atol}
-            out[h] = law
+            out[tree.history(int(i))] = law
         return out
 
     def bob_support(self, atol: float | None = None) -> dict[str, float]:  # type: ignore[override]
@@ -395,7 +499,7 @@ class HistoryEquilibrium(CertifiedResult):
             for h, law in self.behavioural().items() if len(law) > 1
         }
 
-    def describe(self, atol: float = 1e-9) -> str:
+    def describe(self, atol: float = PLAN_ATOL) -> str:
         """Bob's behavioural strategy, one line per reachable history."""
         N = self.tree.game.horizon
         lines = []
@@ -414,12 +518,127 @@ def _history_label(h: History, horizon: int) -> str:
     return " ".join(f"t={t}:s={s}" for t, s in zip(times, states, strict=True))
 
 
+#: Trees with more sequences than this are solved by column generation by default
+#: (the full LP's simplex grows faster than linearly in the tree; measured in
+#: docs/game.md).
+GENERATION_THRESHOLD = 50_000
+
+#: Iteration cap of the column generation (each iteration adds one pure Bob strategy).
+MAX_GENERATION_ITERATIONS = 5_000
+
+#: Weight of the best Eve strategy found so far in the pricing point of the column
+#: generation (Wentges smoothing; 0 is plain column generation).
+SMOOTHING = 0.7
+
+
+def _solve_full(tree: BobTree) -> tuple[NDArray, NDArray, float, float, str]:
+    """The sequence-form LP itself: ``(r, λ, primal, dual, status)``."""
+    S, K, n_s = tree.game.n_states, tree.n_observations, tree.n_sequences
+    eps = tree.game.epsilon
+    # variables [r (n_s, >= 0), u (K, free)]; minimise -(R·r - ε Σ u)
+    c = np.concatenate([-tree.reward, np.full(K, eps)])
+    E = sp.kron(sp.eye(K, format="csr"), np.ones((S, 1)), format="csr")
+    A_ub = sp.hstack([tree.joint, -E], format="csr")
+    A_flow, b_flow = tree.flow_matrix()
+    A_eq = sp.hstack([A_flow, sp.csr_matrix((tree.n_infosets, K))], format="csr")
+    bounds = [(0, None)] * n_s + [(None, None)] * K
+    with quiet_stdout():
+        res = linprog(c, A_ub=A_ub, b_ub=np.zeros(K * S), A_eq=A_eq, b_eq=b_flow,
+                      bounds=bounds, method="highs")
+    if res.status != 0 or res.x is None:
+        raise RuntimeError(f"sequence-form LP not solved: {res.message}")
+    lam = -np.asarray(res.ineqlin.marginals).reshape(K, S)
+    dual = -float(b_flow @ res.eqlin.marginals)
+    return np.clip(res.x[:n_s], 0.0, None), lam, -float(res.fun), dual, str(res.message)
+
+
+def _solve_generation(
+    tree: BobTree, tol: float
+) -> tuple[NDArray, NDArray, float, float, str]:
+    """The same LP by column generation over Bob's pure strategies: a restricted master
+    (the compact LP over the pure plans found so far, kept in one HiGHS model that each
+    new column warm-starts) gives Eve's ``q``; Bob's exact best response to it
+    (backward induction) is added until it gains ``<= tol``. Exact because both oracles
+    are: the master's value is a lower bound on the LP value, the best response's value an
+    upper bound. The pricing point is smoothed towards the best Eve so far (Wentges), since
+    the master's degenerate duals alone make the upper bound tail off. Returns
+    ``(r, λ, lower, upper, status)``.
+
+    highspy is used directly, not scipy's ``linprog``, because ``linprog`` rebuilds and
+    re-solves the master from scratch at every column (measured: most of the time)."""
+    import highspy
+
+    S, K = tree.game.n_states, tree.n_observations
+    eps = tree.game.epsilon
+    KS = K * S
+    coef_q = tree.joint.T.tocsr()  # (n_s, K S): J coefficients per sequence
+    inf = highspy.kHighsInf
+    with quiet_stdout():
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    # rows: K S epigraph rows (<= 0), then the convexity row (= 1)
+    h.addRows(KS, np.full(KS, -inf), np.zeros(KS), 0, np.zeros(KS, dtype=np.int32),
+              np.empty(0, dtype=np.int32), np.empty(0))
+    h.addRow(1.0, 1.0, 0, np.empty(0, dtype=np.int32), np.empty(0))
+    for i in range(K):  # u_i: free, cost -ε, -1 in the S rows of observation i
+        h.addCol(-eps, -inf, inf, S, np.arange(i * S, (i + 1) * S, dtype=np.int32),
+                 -np.ones(S))
+    h.changeObjectiveSense(highspy.ObjSense.kMaximize)
+    plans: list[NDArray[np.float64]] = []
+    seen: set[bytes] = set()
+
+    def add(plan: NDArray[np.float64]) -> None:
+        key = np.flatnonzero(plan).tobytes()
+        seen.add(key)
+        plans.append(plan)
+        col = np.asarray(tree.joint @ plan).ravel()
+        nz = np.flatnonzero(col)
+        h.addCol(float(tree.reward @ plan), 0.0, inf, nz.size + 1,
+                 np.append(nz, KS).astype(np.int32), np.append(col[nz], 1.0))
+
+    for q0 in (np.zeros(KS), np.full(KS, eps / S)):  # reward only; a blind Eve
+        plan = _backward_induction(tree, tree.reward - coef_q @ q0)[1]
+        if np.flatnonzero(plan).tobytes() not in seen:
+            add(plan)
+    status = f"max_iter={MAX_GENERATION_ITERATIONS} reached"
+    lower, upper = -math.inf, math.inf
+    x = best_q = None
+    for _ in range(MAX_GENERATION_ITERATIONS):
+        with quiet_stdout():
+            h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            raise RuntimeError(f"sequence-form master LP not solved: {h.getModelStatus()}")
+        sol = h.getSolution()
+        x = np.clip(np.asarray(sol.col_value)[K:], 0.0, None)
+        lower = float(h.getInfo().objective_function_value)
+        lam = np.clip(np.asarray(sol.row_dual)[:KS], 0.0, None)
+        centres = [lam] if best_q is None else [SMOOTHING * best_q + (1 - SMOOTHING) * lam, lam]
+        for centre in centres:
+            value, plan = _backward_induction(tree, tree.reward - coef_q @ centre)
+            if value < upper:
+                upper, best_q = value, centre
+            key = np.flatnonzero(plan).tobytes()
+            if key not in seen:
+                break
+        if upper - lower <= tol:
+            status = f"converged after {len(plans)} pure strategies"
+            break
+        if key in seen:  # the master's own dual prices nothing new: it is optimal
+            status = f"converged after {len(plans)} pure strategies (no improving column)"
+            break
+        add(plan)
+    assert x is not None and best_q is not None
+    r = np.array(plans).T @ (x / x.sum())
+    return r, best_q.reshape(K, S), lower, upper, status
+
+
 def solve_sequence_form(
     game: TimingGame,
     *,
     tol: float = DEFAULT_TOL,
     max_sequences: int = DEFAULT_MAX_SEQUENCES,
     tree: BobTree | None = None,
+    generation: bool | None = None,
 ) -> HistoryEquilibrium:
     """Certified equilibrium over Bob's history-dependent strategies (module docstring).
 
@@ -432,6 +651,11 @@ def solve_sequence_form(
         Size guard of Bob's tree (:func:`bob_tree`).
     tree : BobTree, optional
         A tree already built for ``game``.
+    generation : bool, optional
+        Solve the LP by column generation over Bob's pure strategies (exact; see
+        :func:`_solve_generation`) instead of handing the whole LP to HiGHS. Default:
+        above :data:`GENERATION_THRESHOLD` sequences. Both give the same value and the same
+        certificate.
 
     Examples
     --------
@@ -450,32 +674,23 @@ def solve_sequence_form(
         check_type(tree, "tree", BobTree)
         if tree.game is not game:
             raise InvalidArgument("tree", "tree was built for a different game")
-    S, K, n_s = game.n_states, tree.n_observations, tree.n_sequences
+    S, K = game.n_states, tree.n_observations
     eps = game.epsilon
-    # variables [r (n_s, >= 0), u (K, free)]; minimise -(R·r - ε Σ u)
-    c = np.concatenate([-tree.reward, np.full(K, eps)])
-    E = sp.kron(sp.eye(K, format="csr"), np.ones((S, 1)), format="csr")
-    A_ub = sp.hstack([tree.joint, -E], format="csr")
-    A_flow, b_flow = tree.flow_matrix()
-    A_eq = sp.hstack([A_flow, sp.csr_matrix((tree.n_infosets, K))], format="csr")
-    bounds = [(0, None)] * n_s + [(None, None)] * K
+    if generation is None:
+        generation = tree.n_sequences > GENERATION_THRESHOLD
     t0 = time.perf_counter()
-    with quiet_stdout():
-        res = linprog(c, A_ub=A_ub, b_ub=np.zeros(K * S), A_eq=A_eq, b_eq=b_flow,
-                      bounds=bounds, method="highs")
+    if generation:
+        r, lam, primal, dual, status = _solve_generation(tree, tol / 2)
+    else:
+        r, lam, primal, dual, status = _solve_full(tree)
     seconds = time.perf_counter() - t0
-    if res.status != 0 or res.x is None:
-        raise RuntimeError(f"sequence-form LP not solved: {res.message}")
-    r = np.clip(res.x[:n_s], 0.0, None)
-    primal = -float(res.fun)
-    lam = -np.asarray(res.ineqlin.marginals).reshape(K, S)  # >= 0: epigraph multipliers
-    lam = np.clip(lam, 0.0, None)
+    lam = np.clip(lam, 0.0, None)  # epigraph multipliers
     sums = lam.sum(axis=1, keepdims=True)
     J = (tree.joint @ r).reshape(K, S)
     br = np.eye(S)[J.argmax(axis=1)]
     q = np.where(sums > 0.5 * eps, lam / np.where(sums > 0, sums, 1.0), br) if eps > 0 else br
-    dual = -float(b_flow @ res.eqlin.marginals)
     bob_g = history_guarantee(tree, r)
     eve_g, _ = history_best_response(tree, q)
     cert = _make_certificate(primal, primal, dual, bob_g, eve_g, tol)
-    return HistoryEquilibrium(primal, r, q, cert, tree, "HIGHS", str(res.message), seconds)
+    return HistoryEquilibrium(primal, r, q, cert, tree, "HIGHS", status, seconds,
+                              "sequence-form" + ("/generation" if generation else ""))

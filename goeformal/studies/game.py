@@ -15,19 +15,26 @@ from goeformal.chains import MarkovSource, random_ergodic
 from goeformal.countermeasures import ADE, ade_chooser
 from goeformal.errors import InvalidArgument
 from goeformal.game import (
+    BOB_CLASSES,
     DEFAULT_MAX_ENTRIES,
+    DEFAULT_MAX_SEQUENCES,
+    BobTree,
     Chooser,
     GameTables,
+    HistoryEquilibrium,
     TimingGame,
+    bob_tree,
     entropy_guarantee,
     evaluate_history_dependent,
     game_tables,
+    mixture_joint,
     payoff_matrix_shape,
     policy_label,
     solve_compact,
     solve_entropy_game,
     solve_equilibrium,
     solve_explicit,
+    solve_sequence_form,
 )
 from goeformal.game.lp import LPSolver
 from goeformal.scheduling import (
@@ -41,12 +48,20 @@ from goeformal.studies.files import save_figure, write_csv
 
 __all__ = [
     "SCALING_FIELDS",
+    "SUPPORT_ATOL",
     "benchmark",
+    "describe_history_strategy",
     "game_report",
+    "history_features",
     "policy_index",
+    "price_of_stationarity",
     "pure_guarantees",
     "scaling_study",
 ]
+
+
+#: Probabilities ``<= SUPPORT_ATOL`` count as "not played" in Bob's behavioural strategy.
+SUPPORT_ATOL = 1e-9
 
 
 def policy_index(sigma: Sequence[int] | np.ndarray | TimingPolicy, t_max: int) -> int:
@@ -67,12 +82,15 @@ def benchmark(
     game: TimingGame,
     *,
     chooser: Chooser | None = None,
+    bob: str | None = None,
     method: str = "compact",
     solver: LPSolver = "HIGHS",
     gamma: float = DEFAULT_GAMMA,
     tables: GameTables | None = None,
+    tree: BobTree | None = None,
     payoff: str = "accuracy",
     baselines: Baselines | None = None,
+    max_sequences: int = DEFAULT_MAX_SEQUENCES,
 ) -> dict[str, Any]:
     """How far Bob's schedulers are from the game value (what each *guarantees* against
     an Eve who knows it and best-responds exactly).
@@ -83,52 +101,108 @@ def benchmark(
     optionally a history-dependent ``chooser`` (e.g. ADE) evaluated by
     :func:`~goeformal.game.evaluate_history_dependent`.
 
+    The value is that of Bob's strategy class ``bob``: ``"history"`` (every
+    history-dependent strategy, the sequence form :func:`~goeformal.game.solve_sequence_form`:
+    the true optimum, so no scheduler's gap is negative), or ``"stationary"`` (mixtures of
+    stationary ``σ``, the game of Theorem 1). The stationary game is solved in both cases
+    (``value_stationary``); with ``"history"`` the report adds ``value_history`` and
+    ``price_of_stationarity = value_history - value_stationary``. The default ``None``
+    means ``"history"`` when Bob's tree fits ``max_sequences`` and the payoff is
+    ``"accuracy"``, else ``"stationary"``, with the reason under ``bob_fallback``.
+
     ``payoff="accuracy"`` is the game of correct guesses (LP, ``method`` and ``solver``
-    apply); ``payoff="entropy"`` the log-score game (:func:`solve_entropy_game`, conic
-    solver CLARABEL), where every scheduler's guarantee is its reward plus ε times Eve's
-    exact conditional entropy.
+    apply to the stationary LP); ``payoff="entropy"`` the log-score game
+    (:func:`solve_entropy_game`, conic solver CLARABEL, stationary Bob only), where every
+    scheduler's guarantee is its reward plus ε times Eve's exact conditional entropy.
 
     ``baselines`` (:func:`~goeformal.scheduling.schedule_baselines` on the game's chain,
     ``β`` and ``T_max``) saves re-solving MPI when the caller has them already (the CLI
     builds ADE from the same ones); by default they are built with discount ``gamma``.
+    ``tables`` / ``tree``: precomputed :func:`~goeformal.game.game_tables` /
+    :func:`~goeformal.game.bob_tree` of ``game``.
 
     Returns
     -------
     dict
-        JSON-ready: ``value``, ``bob_strategy`` (policy label -> probability),
-        ``certificate`` (``primal``, ``dual``, ``duality_gap``, ``max_deviation_gain``,
-        ``passed``), ``guaranteed``, ``gaps`` (``value - guaranteed``) and ``ratios``
-        (``guaranteed / value`` when ``value > 0``, else ``None``), each keyed
-        ``mpi``, ``pp``, ``best_pure``, ``ade`` (``ade`` ``None`` without a chooser),
-        ``policies`` (labels of the stationary schedulers) and ``game`` (parameters).
-        A history-dependent strategy is outside the game's strategy set, so its gap may be
-        negative.
+        JSON-ready: ``value`` (of the class solved), ``bob_class``, ``bob_fallback``
+        (why ``"history"`` was not solved by default, else ``None``), ``value_stationary``,
+        ``value_history`` and ``price_of_stationarity`` (``None`` unless the history class
+        was solved), ``bob_strategy`` (stationary: policy label -> probability; history:
+        readable history -> law of the next interval, at the histories where Bob
+        randomises), ``bob_description`` (:func:`describe_history_strategy`, history
+        only), ``bob_strategy_stationary``, ``certificate`` and ``certificate_stationary``
+        (``primal``, ``dual``, ``duality_gap``, ``max_deviation_gain``, ``passed``),
+        ``guaranteed``, ``gaps`` (``value - guaranteed``) and ``ratios``
+        (``guaranteed / value`` when ``value > 0``, else ``None``), each keyed ``mpi``,
+        ``pp``, ``best_pure``, ``ade`` (``ade`` ``None`` without a chooser), ``policies``
+        (labels of the stationary schedulers) and ``game`` (parameters, ``method`` of the
+        class solved, ``n_sequences`` of Bob's tree when solved). Against the stationary
+        value a history-dependent chooser's gap may be negative; against the history
+        value no gap is.
 
     Examples
     --------
     >>> from goeformal.chains import MarkovSource
     >>> src = MarkovSource([[0.8, 0.2, 0.0], [0.1, 0.6, 0.3], [0.3, 0.0, 0.7]])
-    >>> b = benchmark(TimingGame(src, horizon=3, D=1, beta=0.3, epsilon=1.0, t_max=2))
-    >>> round(b["value"], 6), b["certificate"]["passed"], b["policies"]["mpi"]
-    (0.630833, True, '2,1,1')
+    >>> g = TimingGame(src, horizon=3, D=1, beta=0.3, epsilon=1.0, t_max=2)
+    >>> b = benchmark(g)
+    >>> b["bob_class"], round(b["value"], 6), round(b["value_stationary"], 6)
+    ('history', 0.635, 0.630833)
+    >>> round(b["price_of_stationarity"], 6), b["certificate"]["passed"], b["policies"]["mpi"]
+    (0.004167, True, '2,1,1')
     >>> {k: round(v, 4) for k, v in b["gaps"].items() if v is not None}
-    {'mpi': 0.6008, 'pp': 0.0058, 'best_pure': 0.0058}
+    {'mpi': 0.605, 'pp': 0.01, 'best_pure': 0.01}
+    >>> round(benchmark(g, bob="stationary")["gaps"]["pp"], 4)
+    0.0058
     """
     check_type(game, "game", TimingGame)
     if chooser is not None and not callable(chooser):
         raise InvalidArgument(
             "chooser", f"chooser must be callable or None, got {type(chooser).__name__}"
         )
+    if bob is not None:
+        check_choice(bob, "bob", BOB_CLASSES)
     check_real(gamma, "gamma", low=0.0, high=1.0, high_open=True)
     check_choice(payoff, "payoff", ("accuracy", "entropy"))
+    max_sequences = check_int(max_sequences, "max_sequences", low=1)
+    if tree is not None:
+        check_type(tree, "tree", BobTree)
+        if tree.game is not game:
+            raise InvalidArgument("tree", "tree was built for a different game")
+    if payoff == "entropy" and bob == "history":
+        raise InvalidArgument(
+            "bob", "bob='history' needs payoff='accuracy' (the sequence form is the LP of "
+            "the game of correct guesses); use bob='stationary' with payoff='entropy'"
+        )
+    tr: BobTree | None = None
+    fallback: str | None = None
+
+    def build_tree() -> None:
+        nonlocal tr, fallback
+        try:
+            tr = bob_tree(game, max_sequences=max_sequences) if tree is None else tree
+        except InvalidArgument as exc:
+            if bob == "history" or exc.argument != "max_sequences":
+                raise
+            fallback = str(exc)
+
+    if bob == "history":  # asked for: its size guard fails before anything is solved
+        build_tree()
     tab = game_tables(game) if tables is None else tables
     if payoff == "accuracy":
-        eq = solve_equilibrium(game, method=method, solver=solver, tables=tab)  # type: ignore[arg-type]
+        eq_s = solve_equilibrium(game, method=method, solver=solver, tables=tab)  # type: ignore[arg-type]
         pure = pure_guarantees(tab)
     else:
-        eq = solve_entropy_game(game, tables=tab)
+        eq_s = solve_entropy_game(game, tables=tab)
         B = len(tab.policies)
         pure = np.array([entropy_guarantee(tab, np.eye(B)[i]) for i in range(B)])
+    if payoff == "entropy":
+        fallback = "payoff='entropy': the sequence form solves the accuracy game only"
+    elif bob is None:  # the default: history when the tree fits the size guard
+        build_tree()
+    eq_h: HistoryEquilibrium | None = None
+    if tr is not None:
+        eq_h = solve_sequence_form(game, tree=tr)
     if baselines is None:
         baselines = schedule_baselines(
             SchedulingProblem(game.source, beta=game.beta, gamma=gamma, t_max=game.t_max)
@@ -152,20 +226,23 @@ def benchmark(
     if chooser is not None:
         ev = evaluate_history_dependent(game, chooser)
         guaranteed["ade"] = ev.guaranteed_payoff if payoff == "accuracy" else ev.entropy_payoff
+    eq = eq_s if eq_h is None else eq_h
     v = eq.value
     gaps = {k: (None if g is None else v - g) for k, g in guaranteed.items()}
     ratios = {k: (None if g is None or not v > 0 else g / v) for k, g in guaranteed.items()}
-    c = eq.certificate
+    stationary_support = eq_s.bob_support()
     return {
         "value": v,
-        "bob_strategy": eq.bob_support(),
-        "certificate": {
-            "primal": c.primal,
-            "dual": c.dual,
-            "duality_gap": c.duality_gap,
-            "max_deviation_gain": c.max_deviation_gain,
-            "passed": c.passed,
-        },
+        "bob_class": "stationary" if eq_h is None else "history",
+        "bob_fallback": fallback,
+        "value_stationary": eq_s.value,
+        "value_history": None if eq_h is None else eq_h.value,
+        "price_of_stationarity": None if eq_h is None else eq_h.value - eq_s.value,
+        "bob_strategy": stationary_support if eq_h is None else _json_support(eq_h),
+        "bob_description": None if eq_h is None else describe_history_strategy(eq_h),
+        "bob_strategy_stationary": stationary_support,
+        "certificate": _certificate_dict(eq),
+        "certificate_stationary": _certificate_dict(eq_s),
         "guaranteed": guaranteed,
         "gaps": gaps,
         "ratios": ratios,
@@ -183,10 +260,207 @@ def benchmark(
             "t_max": game.t_max,
             "gamma": gamma,
             "method": eq.method,
+            "method_stationary": eq_s.method,
             "solver": eq.solver,
             "payoff": payoff,
+            "n_sequences": None if eq_h is None else eq_h.tree.n_sequences,
         },
     }
+
+
+def _certificate_dict(eq: Any) -> dict[str, Any]:
+    c = eq.certificate
+    return {
+        "primal": c.primal,
+        "dual": c.dual,
+        "duality_gap": c.duality_gap,
+        "max_deviation_gain": c.max_deviation_gain,
+        "passed": c.passed,
+    }
+
+
+def _tau_label(tk: int, tau: int, horizon: int) -> str:
+    return f"τ={tau}" if tk + tau < horizon else "no pull"
+
+
+def _json_support(eq: HistoryEquilibrium) -> dict[str, dict[str, float]]:
+    """The histories where Bob randomises: readable history -> {interval: probability}."""
+    N = eq.tree.game.horizon
+    out: dict[str, dict[str, float]] = {}
+    for (times, states), law in eq.behavioural().items():
+        if len(law) > 1:
+            label = " ".join(f"t={t}:s={s}" for t, s in zip(times, states, strict=True))
+            out[label] = {_tau_label(times[-1], tau, N): p for tau, p in sorted(law.items())}
+    return out
+
+
+def history_features(eq: HistoryEquilibrium, *, atol: float = SUPPORT_ATOL) -> dict[str, Any]:
+    """What Bob's optimal behavioural strategy does, and where no stationary ``σ`` can.
+
+    Over the histories his plan reaches (``eq.behavioural(atol)``); an action "no pull
+    before the horizon" at a pull ``t_k`` stands for every ``σ(s) ≥ N - t_k``:
+
+    * ``n_histories``; ``randomised``: histories where he randomises his next interval;
+      ``no_pull_share``: share of the histories where he may stop pulling;
+    * ``witnesses``: played sequences (positive probability) whose actions no single
+      ``σ`` plays while their prefix is one some ``σ`` plays: along one history Bob
+      receives the same state twice and chooses intervals no one value ``σ(s)`` gives.
+      A mixture of stationary ``σ`` puts probability on no such sequence, so one
+      witness proves the plan is outside the stationary class (randomising, or choices
+      that differ across histories, can come from a mixture too: its behavioural form
+      randomises where the posterior over the draw is not a point mass).
+      ``stops_early``: witnesses whose last action is "no pull" where ``σ(s)`` would
+      have pulled again inside the horizon (end-of-horizon effects); ``example``: the
+      first witness, readable;
+    * ``clock_states``: states after which the deterministic choices at different steps
+      admit no common ``σ(s)``; ``memory_pairs``: ``(t, s)`` with different deterministic
+      choices depending on the earlier history (descriptive: across histories, as a
+      mixture may also do);
+    * ``stationary_consistent``: no witness.
+    """
+    check_type(eq, "eq", HistoryEquilibrium)
+    game = eq.tree.game
+    N, T, S = game.horizon, game.t_max, game.n_states
+    beh = eq.behavioural(atol)
+    every = set(range(1, T + 1))
+    randomised = no_pull = stops = 0
+    witnesses: list[str] = []
+    allowed: dict[tuple[int, int], set[int]] = {}
+    for (times, states), law in beh.items():
+        tk, sk = times[-1], states[-1]
+        path = [every.copy() for _ in range(S)]
+        for i in range(len(times) - 1):
+            path[states[i]] &= {times[i + 1] - times[i]}
+        no_pull += any(tk + tau >= N for tau in law)
+        randomised += len(law) > 1
+        for tau in law:
+            ok = {tau} if tk + tau < N else set(range(N - tk, T + 1))
+            if len(law) == 1:
+                key = (tk, sk)
+                allowed[key] = allowed[key] & ok if key in allowed else set(ok)
+            if not all(path) or path[sk] & ok:  # left the class earlier, or still in it
+                continue
+            stops += tk + tau >= N
+            if not witnesses:
+                steps = [f"t={t}:s={s} τ={b - t}" for t, s, b in
+                         zip(times, states, times[1:], strict=False)]
+                steps.append(f"t={tk}:s={sk} {_tau_label(tk, tau, N)}")
+                witnesses.append(", ".join(steps))
+            else:
+                witnesses.append("")
+    clock = []
+    for s in range(S):
+        sets = [a for (_, s2), a in allowed.items() if s2 == s and a]
+        if sets and not set.intersection(*sets):
+            clock.append(s)
+    return {
+        "n_histories": len(beh),
+        "randomised": randomised,
+        "no_pull_share": no_pull / max(len(beh), 1),
+        "witnesses": len(witnesses),
+        "stops_early": stops,
+        "example": witnesses[0] if witnesses else None,
+        "clock_states": clock,
+        "memory_pairs": [list(k) for k in sorted(k for k, a in allowed.items() if not a)],
+        "stationary_consistent": not witnesses,
+    }
+
+
+def describe_history_strategy(eq: HistoryEquilibrium, *, atol: float = SUPPORT_ATOL) -> str:
+    """A short sentence on what Bob's optimal history-dependent strategy does
+    (:func:`history_features`)."""
+    f = history_features(eq, atol=atol)
+    parts = [f"{f['n_histories']} reachable histories"]
+    if f["randomised"]:
+        parts.append(f"randomises τ at {f['randomised']}")
+    if f["witnesses"]:
+        parts.append(f"{f['witnesses']} played sequences no stationary σ plays "
+                     f"({f['stops_early']} stop pulling early), e.g. {f['example']}")
+    else:
+        parts.append("every played sequence is one some stationary σ plays")
+    if f["clock_states"]:
+        parts.append("after state(s) " + ", ".join(map(str, f["clock_states"]))
+                     + " the interval depends on the step")
+    if f["memory_pairs"]:
+        n = len(f["memory_pairs"])
+        t, s = f["memory_pairs"][0]
+        parts.append(f"at {n} (step, state) pair(s), e.g. (t={t}, s={s}), it depends on "
+                     "the earlier states")
+    return "; ".join(parts)
+
+
+def price_of_stationarity(
+    n_games: int = 40,
+    seed: int = 2026,
+    *,
+    n_states: Sequence[int] = (2, 3),
+    t_max: Sequence[int] = (2, 3),
+    horizon: Sequence[int] = (4, 5, 6),
+    D: Sequence[int] = (0, 1),
+    beta: tuple[float, float] = (0.2, 2.0),
+    epsilon: tuple[float, float] = (0.0, 1.0),
+    max_sequences: int = DEFAULT_MAX_SEQUENCES,
+) -> list[dict[str, Any]]:
+    """``v_history - v_stationary`` over random games, and what the optimal
+    history-dependent strategy does there.
+
+    Game ``i`` draws from ``numpy.random.default_rng([seed, i])``: ``|S|``, ``T_max``,
+    ``N`` and ``D`` uniformly from the given choices, a random ergodic chain
+    (:func:`~goeformal.chains.random_ergodic`), ``μ0 ~ Dirichlet(1)``, ``β`` and ``ε``
+    uniform on the given intervals. Both classes are solved and certified.
+
+    Each row also tests an observation about the stationary equilibrium: Eve's expected
+    number of correct MAP guesses (``eve_map_stationary``, against ``x*``) beside her
+    blind count ``Σ_t max_s Pr(s(t))`` (``eve_blind``, no observation at all), and the
+    same MAP count at the history equilibrium (``eve_map_history``).
+
+    Returns
+    -------
+    list of dict
+        One row per game: ``game``, ``n_states``, ``t_max``, ``horizon``, ``D``, ``beta``,
+        ``epsilon``, ``P``, ``mu0``, ``n_policies``, ``n_sequences``, ``v_stationary``,
+        ``v_history``, ``price`` (their difference), ``certified`` (both certificates),
+        ``description`` (:func:`describe_history_strategy`), ``features``
+        (:func:`history_features`), ``eve_map_stationary``, ``eve_map_history``,
+        ``eve_blind``.
+    """
+    n_games = check_int(n_games, "n_games", low=1)
+    seed = check_int(seed, "seed", low=0)
+    rows: list[dict[str, Any]] = []
+    for i in range(n_games):
+        rng = np.random.default_rng([seed, i])
+        S = int(rng.choice(n_states))
+        T = int(rng.choice(t_max))
+        N = int(rng.choice(horizon))
+        d = int(rng.choice(D))
+        P = random_ergodic(S, rng)
+        mu0 = rng.dirichlet(np.ones(S))
+        b = float(rng.uniform(*beta))
+        e = float(rng.uniform(*epsilon))
+        game = TimingGame(MarkovSource(P, mu0), horizon=N, D=d, beta=b, epsilon=e, t_max=T)
+        tab = game_tables(game)
+        st = solve_compact(tab)
+        hi = solve_sequence_form(game, max_sequences=max_sequences)
+        J = mixture_joint(tab, st.bob_strategy)
+        Jh = (hi.tree.joint @ hi.plan).reshape(hi.tree.n_observations, S)
+        law = np.asarray(game.source.mu0)
+        blind = 0.0
+        for _ in range(N):
+            blind += float(law.max())
+            law = law @ np.asarray(game.source.P)
+        rows.append({
+            "game": i, "n_states": S, "t_max": T, "horizon": N, "D": d, "beta": b,
+            "epsilon": e, "P": P.tolist(), "mu0": mu0.tolist(),
+            "n_policies": game.n_policies, "n_sequences": hi.tree.n_sequences,
+            "v_stationary": st.value, "v_history": hi.value, "price": hi.value - st.value,
+            "certified": bool(st.certificate.passed and hi.certificate.passed),
+            "description": describe_history_strategy(hi),
+            "features": history_features(hi),
+            "eve_map_stationary": float(J.max(axis=1).sum()),
+            "eve_map_history": float(Jh.max(axis=1).sum()),
+            "eve_blind": blind,
+        })
+    return rows
 
 
 #: Columns of the scaling table written by :func:`scaling_study`.
@@ -346,11 +620,16 @@ def game_report(
     l_min: float = 0.4,
     l_max: float = 0.6,
     eve: str = "naive",
+    bob: str | None = None,
     method: str = "compact",
     solver: LPSolver = "HIGHS",
     payoff: str = "accuracy",
+    max_sequences: int = DEFAULT_MAX_SEQUENCES,
 ) -> dict[str, Any]:
     """The CLI's ``game`` report: :func:`benchmark` with ADE plugged in, MPI solved once.
+
+    ``bob`` (``None``: ``"history"`` when Bob's tree fits ``max_sequences``, else
+    ``"stationary"``) and ``max_sequences`` are :func:`benchmark`'s.
 
     ADE switches on the leakage ``1 - H(φ)/H(μ)``, undefined when ``μ`` is a point mass (a
     one-state chain, or every state but one transient): the game is still solved then,
@@ -362,8 +641,8 @@ def game_report(
     )
     ade = ADE.from_baselines(base, l_min=l_min, l_max=l_max, D=game.D, eve=eve)
     chooser = ade_chooser(game.source, ade) if game.source.stationary_entropy > 0 else None
-    res = benchmark(game, chooser=chooser, method=method, solver=solver, payoff=payoff,
-                    baselines=base)
+    res = benchmark(game, chooser=chooser, bob=bob, method=method, solver=solver,
+                    payoff=payoff, baselines=base, max_sequences=max_sequences)
     if chooser is None:
         res["ade_skipped"] = "H(μ) = 0: the leakage that drives ADE is undefined"
     return res
