@@ -584,13 +584,13 @@ def _solve_generation(
         h.addCol(-eps, -inf, inf, S, np.arange(i * S, (i + 1) * S, dtype=np.int32),
                  -np.ones(S))
     h.changeObjectiveSense(highspy.ObjSense.kMaximize)
-    plans: list[NDArray[np.float64]] = []
+    plans: list[NDArray[np.int64]] = []  # each pure plan as its played sequences
     seen: set[bytes] = set()
 
     def add(plan: NDArray[np.float64]) -> None:
-        key = np.flatnonzero(plan).tobytes()
-        seen.add(key)
-        plans.append(plan)
+        played = np.flatnonzero(plan)
+        seen.add(played.tobytes())
+        plans.append(played)
         col = np.asarray(tree.joint @ plan).ravel()
         nz = np.flatnonzero(col)
         h.addCol(float(tree.reward @ plan), 0.0, inf, nz.size + 1,
@@ -628,7 +628,9 @@ def _solve_generation(
             break
         add(plan)
     assert x is not None and best_q is not None
-    r = np.array(plans).T @ (x / x.sum())
+    r = np.zeros(tree.n_sequences)
+    for played, weight in zip(plans, x / x.sum(), strict=True):
+        r[played] += weight
     return r, best_q.reshape(K, S), lower, upper, status
 
 
