@@ -518,10 +518,12 @@ def _history_label(h: History, horizon: int) -> str:
     return " ".join(f"t={t}:s={s}" for t, s in zip(times, states, strict=True))
 
 
-#: Trees with more sequences than this are solved by column generation by default
-#: (the full LP's simplex grows faster than linearly in the tree; measured in
-#: docs/game.md).
-GENERATION_THRESHOLD = 50_000
+#: Trees with more sequences than this are solved by column generation by default. The
+#: full LP's simplex grows faster than linearly in the tree (128 790 sequences: 70 s), but
+#: column generation needs one master column per pure strategy of the support, so it
+#: loses on wide, shallow trees (the same tree: over 300 s) and wins on deep ones
+#: (418 194 sequences, |S| = 2: 0.6 s); measured in docs/game.md.
+GENERATION_THRESHOLD = 200_000
 
 #: Iteration cap of the column generation (each iteration adds one pure Bob strategy).
 MAX_GENERATION_ITERATIONS = 5_000
