@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from goeformal._validation import (
+    as_int_array,
     check_choice,
     check_int,
     check_interval,
@@ -309,7 +310,8 @@ class BobController:
 
     def pulls(self, states: Sequence[int] | NDArray[np.int64]):
         """``y(n)`` along ``states`` (a generator on :func:`~goeformal.scheduling.follow`)."""
-        return follow(states, self.choose)
+        x = as_int_array(states, "states", ndim=1, low=0, high=self.source.n_states - 1)
+        return follow(x, self.choose)
 
 
 def ade_chooser(source: MarkovSource, ade: ADE) -> Callable[[Sequence[int], Sequence[int]], int]:
@@ -327,6 +329,10 @@ def ade_chooser(source: MarkovSource, ade: ADE) -> Callable[[Sequence[int], Sequ
             raise InvalidArgument(
                 "pull_times", "pull_times and states must be equally long and start at step 0"
             )
+        times = as_int_array(pull_times, "pull_times", ndim=1, low=0)
+        if np.any(np.diff(times) <= 0):
+            raise InvalidArgument("pull_times", "pull_times must be strictly increasing")
+        as_int_array(states, "states", ndim=1, low=0, high=source.n_states - 1)
         path = np.zeros(int(pull_times[-1]) + 1, dtype=np.int64)
         path[list(pull_times)] = states
         bob = BobController(source, ade)

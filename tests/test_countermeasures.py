@@ -200,3 +200,25 @@ def test_ade_chooser_replays_the_simulator(eve):
     t = np.flatnonzero(ep.pulls)
     for k in range(len(t) - 1):
         assert choose(list(t[: k + 1]), list(ep.states[t[: k + 1]])) == t[k + 1] - t[k]
+
+
+
+def test_ade_replay_and_controller_refuse_states_outside_the_chain():
+    # a negative state would silently index the last row of the tables (numpy wrap-around)
+    from goeformal.countermeasures import BobController, ade_chooser
+
+    src = MarkovSource([[0.9, 0.1], [0.5, 0.5]])
+    ade = ADE(TimingPolicy([4, 1], 4), period=2, l_min=0.4, l_max=0.6, D=1, eve="aware")
+    chooser = ade_chooser(src, ade)
+    for bad in ([-1], [2]):
+        with pytest.raises(InvalidArgument) as info:
+            chooser([0], bad)
+        assert info.value.argument == "states"
+    with pytest.raises(InvalidArgument) as info:
+        chooser([0, 0], [0, 1])
+    assert info.value.argument == "pull_times"
+    bob = BobController(src, TimingPolicy([4, 1], 4), 1)
+    with pytest.raises(InvalidArgument) as info:
+        bob.pulls([0, -1, 0])
+    assert info.value.argument == "states"
+    assert chooser([0], [0]) in (2, 4)  # a valid history still gets one of ADE's intervals
