@@ -51,7 +51,13 @@ from goeformal._results import Result
 from goeformal._validation import check_int, check_real, check_type
 from goeformal.errors import InvalidArgument
 from goeformal.game._quiet import quiet_stdout
-from goeformal.game.lp import DEFAULT_TOL, Certificate, CertifiedResult, _make_certificate
+from goeformal.game.lp import (
+    DEFAULT_TOL,
+    Certificate,
+    CertifiedResult,
+    _epigraph_matrix,
+    _make_certificate,
+)
 from goeformal.game.model import Pattern, TimingGame
 
 __all__ = [
@@ -61,6 +67,8 @@ __all__ = [
     "bob_tree",
     "history_best_response",
     "history_guarantee",
+    "history_label",
+    "interval_label",
     "solve_sequence_form",
 ]
 
@@ -356,24 +364,6 @@ def bob_tree(game: TimingGame, *, max_sequences: int = DEFAULT_MAX_SEQUENCES) ->
     )
 
 
-def _state_law(
-    t: int, times: tuple[int, ...], states: tuple[int, ...], powers: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Law of ``s(t)`` given the received history: a point mass at a pull, the exact bridge
-    ``P^ℓ[s_i, x] P^(τ-ℓ)[x, s_(i+1)] / P^τ[s_i, s_(i+1)]`` between pulls, ``P^ℓ[s_k]``
-    after the last one."""
-    k = int(np.searchsorted(times, t, side="right")) - 1
-    a, s = times[k], states[k]
-    if t == a:
-        out = np.zeros(powers.shape[1])
-        out[s] = 1.0
-        return out
-    if k + 1 < len(times):
-        b, s2 = times[k + 1], states[k + 1]
-        return powers[t - a, s] * powers[b - t, :, s2] / powers[b - a, s, s2]
-    return powers[t - a, s]
-
-
 # --------------------------------------------------------------------------- evaluation
 
 
@@ -491,12 +481,15 @@ class HistoryEquilibrium(CertifiedResult):
             out[tree.history(int(i))] = law
         return out
 
-    def bob_support(self, atol: float | None = None) -> dict[str, float]:  # type: ignore[override]
-        """``{readable history: law of τ}`` (see :meth:`describe`) for the histories whose
-        choice is not deterministic."""
+    def bob_support(self, atol: float | None = None) -> dict[str, dict[str, float]]:  # type: ignore[override]
+        """``{history_label: {interval_label: probability}}`` for the histories where Bob
+        randomises his next interval (JSON-ready, the labels of :meth:`describe`)."""
+        N = self.tree.game.horizon
         return {
-            _history_label(h, self.tree.game.horizon): law  # type: ignore[misc]
-            for h, law in self.behavioural().items() if len(law) > 1
+            history_label(h): {interval_label(h[0][-1], tau, N): p
+                               for tau, p in sorted(law.items())}
+            for h, law in self.behavioural(PLAN_ATOL if atol is None else atol).items()
+            if len(law) > 1
         }
 
     def describe(self, atol: float = PLAN_ATOL) -> str:
@@ -504,18 +497,21 @@ class HistoryEquilibrium(CertifiedResult):
         N = self.tree.game.horizon
         lines = []
         for h, law in self.behavioural(atol).items():
-            tk = h[0][-1]
-            choice = ", ".join(
-                (f"τ={tau}" if tk + tau < N else "no pull") + f": {p:.4g}"
-                for tau, p in sorted(law.items())
-            )
-            lines.append(f"{_history_label(h, N)} -> {choice}")
+            choice = ", ".join(f"{interval_label(h[0][-1], tau, N)}: {p:.4g}"
+                               for tau, p in sorted(law.items()))
+            lines.append(f"{history_label(h)} -> {choice}")
         return "\n".join(lines)
 
 
-def _history_label(h: History, horizon: int) -> str:
+def history_label(h: History) -> str:
+    """``"t=0:s=1 t=2:s=0"``: a history's pulls and received states."""
     times, states = h
     return " ".join(f"t={t}:s={s}" for t, s in zip(times, states, strict=True))
+
+
+def interval_label(t_k: int, tau: int, horizon: int) -> str:
+    """``"τ=2"``, or ``"no pull"`` for the merged action past the horizon."""
+    return f"τ={tau}" if t_k + tau < horizon else "no pull"
 
 
 #: Trees with more sequences than this are solved by column generation by default. The
@@ -539,7 +535,7 @@ def _solve_full(tree: BobTree) -> tuple[NDArray, NDArray, float, float, str]:
     eps = tree.game.epsilon
     # variables [r (n_s, >= 0), u (K, free)]; minimise -(R·r - ε Σ u)
     c = np.concatenate([-tree.reward, np.full(K, eps)])
-    E = sp.kron(sp.eye(K, format="csr"), np.ones((S, 1)), format="csr")
+    E = _epigraph_matrix(K, S)
     A_ub = sp.hstack([tree.joint, -E], format="csr")
     A_flow, b_flow = tree.flow_matrix()
     A_eq = sp.hstack([A_flow, sp.csr_matrix((tree.n_infosets, K))], format="csr")

@@ -27,6 +27,7 @@ from goeformal.game import (
     entropy_guarantee,
     evaluate_history_dependent,
     game_tables,
+    interval_label,
     mixture_joint,
     payoff_matrix_shape,
     policy_label,
@@ -238,7 +239,7 @@ def benchmark(
         "value_stationary": eq_s.value,
         "value_history": None if eq_h is None else eq_h.value,
         "price_of_stationarity": None if eq_h is None else eq_h.value - eq_s.value,
-        "bob_strategy": stationary_support if eq_h is None else _json_support(eq_h),
+        "bob_strategy": stationary_support if eq_h is None else eq_h.bob_support(),
         "bob_description": None if eq_h is None else describe_history_strategy(eq_h),
         "bob_strategy_stationary": stationary_support,
         "certificate": _certificate_dict(eq),
@@ -277,21 +278,6 @@ def _certificate_dict(eq: Any) -> dict[str, Any]:
         "max_deviation_gain": c.max_deviation_gain,
         "passed": c.passed,
     }
-
-
-def _tau_label(tk: int, tau: int, horizon: int) -> str:
-    return f"τ={tau}" if tk + tau < horizon else "no pull"
-
-
-def _json_support(eq: HistoryEquilibrium) -> dict[str, dict[str, float]]:
-    """The histories where Bob randomises: readable history -> {interval: probability}."""
-    N = eq.tree.game.horizon
-    out: dict[str, dict[str, float]] = {}
-    for (times, states), law in eq.behavioural().items():
-        if len(law) > 1:
-            label = " ".join(f"t={t}:s={s}" for t, s in zip(times, states, strict=True))
-            out[label] = {_tau_label(times[-1], tau, N): p for tau, p in sorted(law.items())}
-    return out
 
 
 def history_features(eq: HistoryEquilibrium, *, atol: float = SUPPORT_ATOL) -> dict[str, Any]:
@@ -344,7 +330,7 @@ def history_features(eq: HistoryEquilibrium, *, atol: float = SUPPORT_ATOL) -> d
             if not witnesses:
                 steps = [f"t={t}:s={s} τ={b - t}" for t, s, b in
                          zip(times, states, times[1:], strict=False)]
-                steps.append(f"t={tk}:s={sk} {_tau_label(tk, tau, N)}")
+                steps.append(f"t={tk}:s={sk} {interval_label(tk, tau, N)}")
                 witnesses.append(", ".join(steps))
             else:
                 witnesses.append("")
