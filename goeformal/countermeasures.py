@@ -332,7 +332,6 @@ def ade_chooser(source: MarkovSource, ade: ADE) -> Callable[[Sequence[int], Sequ
         times = as_int_array(pull_times, "pull_times", ndim=1, low=0)
         if np.any(np.diff(times) <= 0):
             raise InvalidArgument("pull_times", "pull_times must be strictly increasing")
-        as_int_array(states, "states", ndim=1, low=0, high=source.n_states - 1)
         path = np.zeros(int(pull_times[-1]) + 1, dtype=np.int64)
         path[list(pull_times)] = states
         bob = BobController(source, ade)
