@@ -89,6 +89,13 @@ def test_the_layer_check_can_fail(tmp_path):
     assert _imports(f) == [(2, "goeformal.studies")]
 
 
+#: Longest module of the shell package ``goeformal/cli/``: a command parses, calls one API
+#: function and prints, so a module of several commands stays short.
+CLI_MAX_LINES = 250
+
+
 def test_cli_is_thin():
-    n = len((PKG / "cli.py").read_text().splitlines())
-    assert n <= 300, f"goeformal/cli.py has {n} lines; move logic into goeformal.studies"
+    long = {p.name: n for p in sorted((PKG / "cli").glob("*.py"))
+            if (n := len(p.read_text().splitlines())) > CLI_MAX_LINES}
+    assert not long, f"goeformal/cli modules over {CLI_MAX_LINES} lines: {long}; move logic " \
+                     "into goeformal.studies"

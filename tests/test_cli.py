@@ -201,7 +201,7 @@ def test_option_comes_from_the_argument_attribute(capsys, monkeypatch, command, 
     def refuse(*args, **kwargs):
         raise InvalidArgument(argument, "bad value")
 
-    monkeypatch.setattr("goeformal.cli._source", refuse)
+    monkeypatch.setattr("goeformal.cli._common.source", refuse)
     rc, out, err = run(capsys, command)
     assert (rc, out, err) == (1, "", line + "\n")
 
@@ -215,7 +215,7 @@ def test_leakage_and_reproduce_share_the_default_theta_reading(capsys, monkeypat
         readings.append(theta_reading)
         return paper_chain(*args, theta_reading=theta_reading, **kwargs)
 
-    monkeypatch.setattr("goeformal.cli.paper_chain", recording_chain)
+    monkeypatch.setattr("goeformal.cli._common.paper_chain", recording_chain)
     common = ("--theta", "32", "--steps", "30", "--json")
     results = {}
     for reading in (None, "inverse", "printed"):

@@ -319,7 +319,7 @@ def test_interrupt_disguised_by_a_library_is_still_reported(capsys, monkeypatch)
             raise ValueError("Invalid affine transformation matrix") from None
         pytest.fail("the SIGINT never raised KeyboardInterrupt")
 
-    monkeypatch.setattr("goeformal.cli._source", disguised)
+    monkeypatch.setattr("goeformal.cli._common.source", disguised)
     before = signal.getsignal(signal.SIGINT)
     rc, out, err = run(capsys, "chain", "--states", "4")
     assert (rc, out, err) == (130, "", "error: interrupted\n")
@@ -336,7 +336,7 @@ def test_second_ctrl_c_does_not_cut_the_clean_up_short(capsys, monkeypatch):
             _interrupt_self()  # a second Ctrl-C while cleaning up: ignored, not raised
             cleaned.append(True)
 
-    monkeypatch.setattr("goeformal.cli._source", slow_clean_up)
+    monkeypatch.setattr("goeformal.cli._common.source", slow_clean_up)
     rc, out, err = run(capsys, "chain", "--states", "4")
     assert (rc, out, err) == (130, "", "error: interrupted\n")
     assert cleaned == [True]

@@ -1,0 +1,94 @@
+"""The ``goeformal`` command line (typer): the shell layer. Each command parses its
+options, calls one API function and prints the result.
+
+Every subcommand accepts ``--json`` (valid JSON on stdout and nothing else) and exits
+non-zero with a one-line ``error: ...`` message on bad input, naming the option to change
+(``--debug`` shows the traceback). Ctrl-C exits 130 (:mod:`goeformal._interrupt`).
+
+One module per group of commands: :mod:`~goeformal.cli.analysis` (``chain``, ``schedule``,
+``leakage``), :mod:`~goeformal.cli.game` (``game``), :mod:`~goeformal.cli.reproduce`
+(``reproduce``, ``figure``); the shared options live in :mod:`~goeformal.cli._common`.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from goeformal._interrupt import Interrupt, handling_sigint
+from goeformal.cli import analysis, game, reproduce  # noqa: F401  (registers the commands)
+from goeformal.cli._common import app
+from goeformal.errors import InvalidArgument
+
+__all__ = ["app", "main"]
+
+
+#: Library argument -> CLI option, where the option is not ``--<argument>``.
+_OPTION_OF = {"n_states": "--states", "t_max": "--tmax", "n_steps": "--steps", "D": "--D",
+              "path": "--chain", "P": "--chain", "mu0": "--chain", "figures": "WHICH"}
+
+
+def _error_line(exc: Exception, command: str | None) -> str:
+    """``error: --option: message`` when the refused argument is an option of the command."""
+    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    cmd = typer.main.get_command(app).commands.get(command or "")  # type: ignore[attr-defined]
+    options = {o for p in getattr(cmd, "params", ()) for o in getattr(p, "opts", ())}
+    if isinstance(exc, InvalidArgument):
+        option = _OPTION_OF.get(exc.argument, "--" + exc.argument.replace("_", "-"))
+        if option in options | {"WHICH"}:
+            return f"error: {option}: {msg.removeprefix(exc.argument + ': ')}"
+    return f"error: {msg}"
+
+
+def _interrupted() -> int:
+    print("error: interrupted", file=sys.stderr)
+    return 130
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point; returns the exit status (130 after Ctrl-C)."""
+    try:
+        with handling_sigint() as handler:
+            return _main(argv, handler)
+    except KeyboardInterrupt:  # a SIGINT after the command's own handling had finished
+        return _interrupted()
+
+
+def _main(argv: list[str] | None, handler: Interrupt) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args
+    if debug:
+        args.remove("--debug")
+    args = args or ["--help"]
+    try:
+        rv = app(args=args, prog_name="goeformal", standalone_mode=False)
+    except KeyboardInterrupt:
+        return _interrupted()
+    except Exception as exc:
+        # typer >= 0.20 vendors click (typer._click): match its exceptions by class name.
+        kinds = {c.__name__ for c in type(exc).__mro__}
+        if "Abort" in kinds or (handler.count and not debug):
+            return _interrupted()
+        if "Exit" in kinds:
+            return int(getattr(exc, "exit_code", 0) or 0)
+        if debug:
+            raise
+        if "ClickException" in kinds:
+            print(f"error: {exc.format_message().splitlines()[0]}", file=sys.stderr)  # type: ignore[attr-defined]
+            return 2
+        if isinstance(exc, ValueError | OSError | RuntimeError):
+            print(_error_line(exc, args[0] if args else None), file=sys.stderr)
+            return 1
+        raise
+    if handler.count:
+        return _interrupted()
+    # typer turns a KeyboardInterrupt inside a command into Exit(130) and, with
+    # standalone_mode=False, *returns* that code: without this Ctrl-C would exit 0.
+    if isinstance(rv, int) and not isinstance(rv, bool) and rv != 0:
+        return _interrupted() if rv == 130 else rv
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

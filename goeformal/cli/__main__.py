@@ -1,0 +1,5 @@
+"""``python -m goeformal.cli``."""
+
+from goeformal.cli import main
+
+raise SystemExit(main())

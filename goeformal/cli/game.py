@@ -1,0 +1,59 @@
+"""The ``game`` command: the finite Bob–Eve game's certified equilibrium."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from goeformal.cli import _common as common
+from goeformal.cli._common import (
+    READING,
+    Beta,
+    BobOpt,
+    ChainPath,
+    DOpt,
+    EveArg,
+    EveOpt,
+    GameMethodOpt,
+    Gamma,
+    Json,
+    PayoffOpt,
+    SolverOpt,
+    States,
+    Theta,
+    ThetaReadingOpt,
+    Tmax,
+    app,
+)
+from goeformal.scheduling import DEFAULT_GAMMA
+
+__all__ = ["game"]
+
+
+@app.command()
+def game(
+    states: States = 3, theta: Theta = 32.0, theta_reading: ThetaReadingOpt = READING,
+    beta: Beta = 1.0, gamma: Gamma = DEFAULT_GAMMA, tmax: Tmax = 3, chain: ChainPath = None,
+    horizon: Annotated[int, typer.Option(help="Horizon N (steps 0..N-1).")] = 6, D: DOpt = 1,
+    epsilon: Annotated[float, typer.Option(help="Weight ε >= 0 of Eve's score.")] = 1.0,
+    payoff: Annotated[PayoffOpt, typer.Option(help="Eve's score.")] = PayoffOpt.accuracy,
+    bob: Annotated[BobOpt | None, typer.Option(help="Bob's strategies: history-dependent "
+                   "(default if his tree fits) or stationary σ.")] = None,
+    method: Annotated[GameMethodOpt, typer.Option(help="LP form.")] = GameMethodOpt.compact,
+    solver: Annotated[SolverOpt, typer.Option(help="LP solver.")] = SolverOpt.HIGHS,
+    l_min: Annotated[float, typer.Option(help="ADE's L_min.")] = 0.4,
+    l_max: Annotated[float, typer.Option(help="ADE's L_max.")] = 0.6,
+    eve: EveArg = EveOpt.naive, json_out: Json = False,
+) -> None:
+    """Exact equilibrium of the finite Bob–Eve game over Bob's history-dependent (or stationary)
+    strategies; the price of stationarity; gaps of MPI, PP, best pure σ, ADE (docs/game.md)."""
+    from goeformal.game import TimingGame
+    from goeformal.studies.game import game_report
+
+    src = common.source(states, theta, theta_reading, chain)
+    g = TimingGame(src, horizon=horizon, D=D, beta=beta, epsilon=epsilon, t_max=tmax)
+    common.emit(game_report(g, gamma=gamma, l_min=l_min, l_max=l_max, eve=eve.value,
+                            bob=None if bob is None else bob.value, method=method.value,
+                            solver=solver.value, payoff=payoff.value), json_out)
+
