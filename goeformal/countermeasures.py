@@ -7,10 +7,15 @@ leakage over the next interval under both choices and applies Alg. 1:
 * in mode 0, switch to PP if ``L_sem >= L_max``, else keep ``σ(s)``;
 * in mode 1, switch back to ``σ(s)`` if ``L_per < L_min``, else keep ``T``.
 
-The prediction of a choice ``τ`` is the largest leakage ``L_E(n; D)`` over the steps
-``n`` of the hypothetical interval (``τ - 1`` silent steps, then a pull), computed from
-Eve's current exact belief (erratum 7 in ``docs/errata.md`` explains the choices the
-paper leaves open). Two Eve models:
+Alg. 1's "L_sem ← L_E with τ(k) = σ(s)" reads in two ways, both implemented
+(``ADE(prediction=...)``): the prediction of a choice ``τ`` is
+
+* ``"interval"`` (default): the largest leakage ``L_E(n; D)`` over the steps ``n`` of the
+  hypothetical interval (``τ - 1`` silent steps, then a pull);
+* ``"pull"``: the leakage ``L_E(t_K + τ; D)`` at the hypothetical next pull only;
+
+both computed from Eve's current exact belief (erratum 7 in ``docs/errata.md`` explains
+the choices the paper leaves open). Two Eve models:
 
 * ``"naive"``: Eve believes Bob always follows ``σ`` (the paper's setting); intervals
   that ``σ`` cannot produce are handled by the blind fallback
@@ -54,8 +59,10 @@ from goeformal.scheduling import Baselines, TimingPolicy, follow
 __all__ = [
     "ADE",
     "EVE_KINDS",
+    "PREDICTIONS",
     "BobController",
     "EveKind",
+    "Prediction",
     "ade_chooser",
     "ade_rule",
     "make_eve_tracker",
@@ -64,6 +71,9 @@ __all__ = [
 
 EveKind = Literal["naive", "aware"]
 EVE_KINDS: tuple[str, ...] = ("naive", "aware")
+#: ADE's prediction rule: the worst step of the hypothetical interval, or its pull only.
+Prediction = Literal["interval", "pull"]
+PREDICTIONS: tuple[str, ...] = ("interval", "pull")
 
 GOAL, PERIODIC = 0, 1
 
@@ -95,20 +105,50 @@ def _ade_rule(xi: int, l_sem: float, l_per: float, l_min: float, l_max: float) -
     return GOAL if l_per < l_min else PERIODIC
 
 
-def predict_leakage(tracker: EveTracker, tau: int, tau_table: NDArray[np.int64] | None) -> float:
-    """Largest ``L_E(n; D)`` over the hypothetical next interval of length ``tau``
-    (``tau - 1`` silent steps then a pull), reading it through ``tau_table``.
+def predict_leakage(
+    tracker: EveTracker,
+    tau: int,
+    tau_table: NDArray[np.int64] | None,
+    *,
+    rule: Prediction = "interval",
+) -> float:
+    """Bob's prediction of Eve's leakage if the next interval is ``tau`` (``tau - 1``
+    silent steps then a pull), reading it through ``tau_table``.
 
+    ``rule="interval"``: the largest ``L_E(n; D)`` over the ``tau`` steps of the interval;
+    ``rule="pull"``: ``L_E(n; D)`` at its pull only (the two readings of Alg. 1).
     An interval that Eve's current belief rules out is predicted with the blind update:
     its value is never used for a state Eve considers possible."""
     check_type(tracker, "tracker", EveTracker)
     tau = check_int(tau, "tau", low=1, high=tracker.model.t_max)
-    t = tracker.clone(tau_table=tau_table, on_impossible="blind")
-    best = -np.inf
-    for k in range(1, tau + 1):
-        t.observe(k == tau)
-        best = max(best, t.leakage())
-    return float(best)
+    check_choice(rule, "rule", PREDICTIONS)
+    return _predictions(tracker, (tau,), tau_table, rule)[tau]
+
+
+def _predictions(
+    tracker: EveTracker, taus: Sequence[int], tau_table: NDArray[np.int64] | None, rule: str
+) -> dict[int, float]:
+    """:func:`predict_leakage` for several ``taus`` in one pass: the candidates share their
+    silent steps, so one copy of the tracker walks the silence and each candidate's pull is
+    observed on a copy of it (the same operations, hence the same numbers, as one walk per
+    candidate)."""
+    wanted = sorted({int(t) for t in taus})
+    silent = tracker.clone(tau_table=tau_table, on_impossible="blind")
+    out: dict[int, float] = {}
+    worst = -np.inf  # largest leakage over the silent steps so far (rule "interval")
+    for k in range(1, wanted[-1] + 1):
+        if k == wanted[0]:
+            wanted.pop(0)
+            at_pull = silent.clone()
+            at_pull.observe(True)
+            value = at_pull.leakage()
+            out[k] = float(value if rule == "pull" else max(worst, value))
+            if not wanted:
+                break
+        silent.observe(False)
+        if rule == "interval":
+            worst = max(worst, silent.leakage())
+    return out
 
 
 @dataclass(frozen=True)
@@ -132,6 +172,9 @@ class ADE:
     eve : {"naive", "aware"}
     smoother : {"exact", "paper"}
         Eve's smoother used for the predictions (and by the Eve that ADE faces).
+    prediction : {"interval", "pull"}
+        How Bob predicts ``L_sem`` and ``L_per`` (:func:`predict_leakage`): the worst step
+        of the hypothetical interval (default), or the leakage at its pull.
 
     Examples
     --------
@@ -157,6 +200,7 @@ class ADE:
     D: int = 5
     eve: EveKind = "naive"
     smoother: Smoother = "exact"
+    prediction: Prediction = "interval"
 
     def __post_init__(self) -> None:
         check_type(self.policy, "policy", TimingPolicy)
@@ -165,12 +209,13 @@ class ADE:
         check_int(self.D, "D", low=0)
         check_choice(self.eve, "eve", EVE_KINDS)
         check_choice(self.smoother, "smoother", SMOOTHERS)
+        check_choice(self.prediction, "prediction", PREDICTIONS)
 
     @classmethod
     def from_baselines(cls, baselines: Baselines, **options: object) -> ADE:
         """ADE between MPI's ``σ`` and the best periodic polling of ``baselines``
         (:func:`goeformal.scheduling.schedule_baselines`); ``options`` are the thresholds,
-        ``D``, ``eve`` and ``smoother``."""
+        ``D``, ``eve``, ``smoother`` and ``prediction``."""
         check_type(baselines, "baselines", Baselines)
         return cls(baselines.sigma, period=baselines.period, **options)  # type: ignore[arg-type]
 
@@ -185,13 +230,16 @@ class ADE:
         sig = self.policy.sigma
         S = sig.size
         M = tracker.n_modes
+        rule = self.prediction
+        values = [int(v) for v in np.unique(sig)]
         if self.eve == "naive":
-            sem_table = per_table = None  # read through σ, as the naive Eve does
+            # both candidates read through σ, as the naive Eve does: one shared pass
+            pred = _predictions(tracker, [*values, self.period], None, rule)
+            l_sem, l_per = pred, pred[self.period]
         else:
-            sem_table = np.tile(sig, (M, 1))
-            per_table = np.full((M, S), self.period)
-        l_per = predict_leakage(tracker, self.period, per_table)
-        l_sem = {int(v): predict_leakage(tracker, int(v), sem_table) for v in np.unique(sig)}
+            l_per = _predictions(tracker, [self.period], np.full((M, S), self.period),
+                                 rule)[self.period]
+            l_sem = _predictions(tracker, values, np.tile(sig, (M, 1)), rule)
         out = np.empty((2, S), dtype=np.int64)
         for xi in (GOAL, PERIODIC):
             for s in range(S):

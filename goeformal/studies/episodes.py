@@ -34,7 +34,14 @@ from goeformal.chains import (
     paper_chain,
     sample_path,
 )
-from goeformal.countermeasures import ADE, EVE_KINDS, BobController, EveKind
+from goeformal.countermeasures import (
+    ADE,
+    EVE_KINDS,
+    PREDICTIONS,
+    BobController,
+    EveKind,
+    Prediction,
+)
 from goeformal.eavesdropping import SMOOTHERS, Smoother, leakage_steps
 from goeformal.errors import InvalidArgument
 from goeformal.scheduling import (
@@ -214,6 +221,8 @@ class Setting:
     l_max: float = 0.6
     eve: EveKind = "naive"
     smoother: Smoother = "exact"
+    #: ADE's prediction rule (:func:`goeformal.countermeasures.predict_leakage`).
+    prediction: Prediction = "interval"
     #: A user's chain file (``MarkovSource.from_file``) instead of the paper's chain;
     #: ``theta``, ``n_states`` and ``theta_reading`` are then ignored.
     chain: str | None = None
@@ -230,6 +239,7 @@ class Setting:
         check_interval(self.l_min, self.l_max, "l_min", "l_max", low=0.0, high=1.0)
         check_choice(self.eve, "eve", EVE_KINDS)
         check_choice(self.smoother, "smoother", SMOOTHERS)
+        check_choice(self.prediction, "prediction", PREDICTIONS)
         if self.chain is not None and not isinstance(self.chain, str | os.PathLike):
             raise InvalidArgument(
                 "chain", f"chain must be a file path or None, got {self.chain!r}"
@@ -286,7 +296,8 @@ def bob_for(config: Config) -> tuple[MarkovSource, TimingPolicy | ADE]:
     if config.policy == "pp":
         return src, base.pp
     return src, ADE.from_baselines(
-        base, l_min=st.l_min, l_max=st.l_max, D=st.D, eve=st.eve, smoother=st.smoother
+        base, l_min=st.l_min, l_max=st.l_max, D=st.D, eve=st.eve, smoother=st.smoother,
+        prediction=st.prediction,
     )
 
 
