@@ -65,9 +65,10 @@ class HistoryEvaluation(Result):
     Attributes
     ----------
     reward : float
-        ``E[sum_t r(t)]`` (eq. effective_reward).
+        ``E[sum_t γ^t r(t)]`` (eq. effective_reward; ``γ`` the game's ``discount``).
     eve_correct : float
-        Eve's expected number of correct MAP guesses, ``sum_{t,o} max_s J[t][o, s]``.
+        Eve's expected (discounted) number of correct MAP guesses,
+        ``sum_{t,o} max_s J[t][o, s]``.
     guaranteed_payoff : float
         ``reward - ε eve_correct``: Bob's payoff in the game against Eve's best response.
     entropy_payoff : float
@@ -75,7 +76,7 @@ class HistoryEvaluation(Result):
     n_histories : int
         Complete received-state histories enumerated.
     patterns, joint :
-        ``joint[t][k, s] = Pr(y(0..L_t) = patterns[t][k], s(t) = s)``.
+        ``joint[t][k, s] = γ^t Pr(y(0..L_t) = patterns[t][k], s(t) = s)``.
     """
 
     reward: float
@@ -127,7 +128,9 @@ def evaluate_history_dependent(
     N, T, S = game.horizon, game.t_max, game.n_states
     prob = game.scheduling_problem
     Pw = prob.powers
-    mapr = prob.map_reward
+    # mapr[s, Δ - 1] = γ^Δ m(s, Δ): wait rewards discounted from the interval's pull
+    mapr = prob.map_reward * game.discount ** np.arange(1, T + 1)[None, :]
+    disc = [game.weight(t) for t in range(N)]
     mu0 = np.asarray(game.source.mu0)
     acc: list[dict[Pattern, NDArray[np.float64]]] = [{} for _ in range(N)]
     ends = [game.observation_end(t) for t in range(N)]
@@ -141,7 +144,7 @@ def evaluate_history_dependent(
         a, s = times[-1], states[-1]
         tau = _call(chooser, times, states, T)
         end = min(a + tau, N)
-        reward += p * ((1.0 - game.beta) + float(mapr[s, : end - a - 1].sum()))
+        reward += p * disc[a] * ((1.0 - game.beta) + float(mapr[s, : end - a - 1].sum()))
         if a + tau <= N - 1:
             row = Pw[tau, s]
             for s2 in range(S - 1, -1, -1):
@@ -173,9 +176,9 @@ def evaluate_history_dependent(
             o = tuple(v for v in times if v <= L)
             cell = acc[t].get(o)
             if cell is None:
-                acc[t][o] = p * dist
+                acc[t][o] = (p * disc[t]) * dist
             else:
-                cell += p * dist
+                cell += (p * disc[t]) * dist
     patterns = tuple(tuple(sorted(d)) for d in acc)
     joint = tuple(
         np.array([d[o] for o in pats]).reshape(len(pats), S)

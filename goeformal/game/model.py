@@ -10,12 +10,14 @@ partially observable stochastic game. This module makes a *finite* version exact
   from ``y(0..L_t)`` with ``L_t = min(t + D, N - 1)``: a pure strategy of Eve is a guess
   rule ``g_t(o)`` for every ``t`` and every pattern ``o`` she can see;
 * **payoff** to Bob (Eve gets its negative):
-  ``u(σ, g) = E_σ[ sum_t r(t) ] - ε E_σ[ #{t : g_t(y(0..L_t)) = s(t)} ]``, with the
-  reward ``r`` of eq. (effective_reward): ``1 - β`` at a pull and
-  ``[ŝ(t) = s(t)]`` otherwise, ``ŝ`` Bob's MAP estimate ``argmax_j (P^Δ)[s, j]``.
+  ``u(σ, g) = E_σ[ sum_t γ^t r(t) ] - ε E_σ[ sum_t γ^t [g_t(y(0..L_t)) = s(t)] ]``, with
+  the reward ``r`` of eq. (effective_reward): ``1 - β`` at a pull and
+  ``[ŝ(t) = s(t)]`` otherwise, ``ŝ`` Bob's MAP estimate ``argmax_j (P^Δ)[s, j]``, and the
+  optional discount ``γ = discount`` (default 1: the undiscounted game); with ``γ < 1``
+  the game is the ``N``-step truncation of the discounted game of :mod:`goeformal.game.posg`.
 
 Everything the payoffs need is in two exact tables (:class:`GameTables`):
-``R[σ] = E_σ[sum_t r(t)]`` and ``W[σ][t][o, s] = Pr_σ(y(0..L_t) = o, s(t) = s)``, so
+``R[σ] = E_σ[sum_t γ^t r(t)]`` and ``W[σ][t][o, s] = γ^t Pr_σ(y(0..L_t) = o, s(t) = s)``, so
 ``u(σ, g) = R[σ] - ε sum_{t, o} W[σ][t][o, g_t(o)]``. The tables are computed by an exact
 forward pass over pull patterns on the per-step HMM ``z = (s, c)`` of
 :mod:`goeformal.eavesdropping` (no sampling); ``docs/game.md`` gives every definition.
@@ -122,12 +124,16 @@ class TimingGame:
         Weight ``ε >= 0`` of Eve's correct guesses in Bob's payoff (the ``ε`` of ``R_B(D)``).
     t_max : int
         ``T_max >= 1``, the largest inter-pull interval.
+    discount : float
+        ``γ ∈ (0, 1]``: the payoff of step ``t`` (Bob's reward and Eve's correct-guess
+        term) is weighted ``γ^t``. Default 1 (undiscounted).
 
     Raises
     ------
     ValueError
         Naming the argument: ``source`` not a :class:`MarkovSource`, ``horizon < 1``,
-        ``D < 0``, ``beta < 0``, ``epsilon < 0``, ``t_max < 1``.
+        ``D < 0``, ``beta < 0``, ``epsilon < 0``, ``t_max < 1``, ``discount`` outside
+        ``(0, 1]``.
 
     Examples
     --------
@@ -145,6 +151,7 @@ class TimingGame:
     beta: float
     epsilon: float
     t_max: int
+    discount: float = 1.0
 
     def __post_init__(self) -> None:
         check_type(self.source, "source", MarkovSource)
@@ -153,6 +160,8 @@ class TimingGame:
         object.__setattr__(self, "beta", check_real(self.beta, "beta", low=0.0))
         object.__setattr__(self, "epsilon", check_real(self.epsilon, "epsilon", low=0.0))
         object.__setattr__(self, "t_max", check_int(self.t_max, "t_max", low=1))
+        object.__setattr__(self, "discount", check_real(
+            self.discount, "discount", low=0.0, high=1.0, low_open=True))
         scale = self.horizon * (1.0 + self.beta + self.epsilon)
         if scale > MAX_PAYOFF_SCALE:  # name the larger of the two, the one to lower
             raise InvalidArgument("beta" if self.beta >= self.epsilon else "epsilon",
@@ -169,6 +178,10 @@ class TimingGame:
     def n_policies(self) -> int:
         """``T_max^|S|``: Bob's pure strategies (exact Python integer)."""
         return self.t_max**self.n_states
+
+    def weight(self, t: int) -> float:
+        """``γ^t``: the weight of step ``t``'s payoff (1 when undiscounted)."""
+        return 1.0 if self.discount == 1.0 else float(self.discount) ** t
 
     def observation_end(self, t: int) -> int:
         """``L_t = min(t + D, N - 1)``: last step of the pattern Eve uses to guess ``s(t)``."""
@@ -208,12 +221,14 @@ class GameTables:
     policies : ndarray, shape (B, S)
         Bob's policies (rows are ``σ``).
     reward : ndarray, shape (B,)
-        ``R[b] = E_σb[sum_{t<N} r(t)]``, Bob's expected total reward (eq. effective_reward).
+        ``R[b] = E_σb[sum_{t<N} γ^t r(t)]``, Bob's expected total (discounted) reward
+        (eq. effective_reward).
     patterns : tuple of tuple of Pattern
         ``patterns[t]``: the ``K_t`` patterns ``y(0..L_t)`` of positive probability under at
         least one policy (a pattern no policy can produce never changes a payoff).
     joint : tuple of ndarray
-        ``joint[t][b, k, s] = Pr_σb(y(0..L_t) = patterns[t][k], s(t) = s)``.
+        ``joint[t][b, k, s] = γ^t Pr_σb(y(0..L_t) = patterns[t][k], s(t) = s)`` (the
+        probability itself when undiscounted, ``γ = 1``).
     """
 
     game: TimingGame
@@ -287,7 +302,8 @@ def _as_policies(game: TimingGame, policies: ArrayLike | None, max_policies: int
 
 
 def _rewards(game: TimingGame, pols: NDArray[np.int64]) -> NDArray[np.float64]:
-    """``R[b]`` by an exact forward pass on Bob's ``(s, Δ)`` chain over ``N`` steps."""
+    """``R[b]`` by an exact forward pass on Bob's ``(s, Δ)`` chain over ``N`` steps
+    (step ``t`` weighted ``γ^t``)."""
     prob = game.scheduling_problem
     S, T, N = game.n_states, game.t_max, game.horizon
     B = pols.shape[0]
@@ -299,8 +315,8 @@ def _rewards(game: TimingGame, pols: NDArray[np.int64]) -> NDArray[np.float64]:
     q = np.zeros((B, S, T + 1))  # law of (last received s, age Δ) at the current step
     q[:, :, 1] = game.source.mu0
     powers = prob.powers
-    for _ in range(1, N):
-        R += (q * step_r).sum(axis=(1, 2))
+    for t in range(1, N):
+        R += game.weight(t) * (q * step_r).sum(axis=(1, 2))
         pulled = np.where(pull, q, 0.0)
         nxt = np.zeros_like(q)
         nxt[:, :, 2:] = np.where(pull, 0.0, q)[:, :, 1:-1]
@@ -406,7 +422,10 @@ def game_tables(
             prop = np.einsum("kbsz,bzw->kbsw", Bt, A)
             child = (prop[:, None] * emit[None, :, None, None, :]).reshape(-1, B, S, Z)
             Bt = child[keeps[m - 1]]
-        joint.append(np.ascontiguousarray(Bt.sum(axis=3).transpose(1, 0, 2)))
+        Jt = np.ascontiguousarray(Bt.sum(axis=3).transpose(1, 0, 2))
+        if game.discount != 1.0:
+            Jt *= game.weight(t)
+        joint.append(Jt)
         n_obs += len(levels[L])
     if n_obs > max_observations:
         raise InvalidArgument("max_observations",

@@ -17,10 +17,11 @@ roots, one per ``s(0)`` with ``μ0 > 0``).
 
 **Payoffs.** With ``π(h)`` the chance probability of ``h`` (``μ0 Π P^τ``):
 
-* Bob's expected reward is ``Σ_{(h,τ)} r(h, τ) π(h) [(1 - β) + Σ_{Δ<d} m(s_k, Δ)]``,
-  ``d = min(τ, N - t_k)``;
-* Eve's joint ``J_r[(t, o), s] = Pr_r(y(0..L_t) = o, s(t) = s)`` is
-  ``Σ r(h, τ) π(h) φ_t(h)[s]`` over the sequences whose pulls up to ``L_t`` are ``o``, i.e.
+* Bob's expected reward is
+  ``Σ_{(h,τ)} r(h, τ) π(h) γ^{t_k} [(1 - β) + Σ_{Δ<d} γ^Δ m(s_k, Δ)]``,
+  ``d = min(τ, N - t_k)``, ``γ`` the game's ``discount`` (1 by default);
+* Eve's joint ``J_r[(t, o), s] = γ^t Pr_r(y(0..L_t) = o, s(t) = s)`` is
+  ``Σ r(h, τ) π(h) γ^t φ_t(h)[s]`` over the sequences whose pulls up to ``L_t`` are ``o``, i.e.
   ``o = (t_0..t_k)`` and ``t_k ≤ L_t < t_k + τ``, where ``φ_t(h)`` is the law of ``s(t)``
   given ``h``: the exact bridge between two pulls of ``h``, ``P^(t - t_k)`` after the last.
 
@@ -238,9 +239,14 @@ def bob_tree(game: TimingGame, *, max_sequences: int = DEFAULT_MAX_SEQUENCES) ->
     _check_sequences(game, max_sequences)
     N, T, S, D = game.horizon, game.t_max, game.n_states, game.D
     Pw = game.source.matrix_powers(T)
+    # wait_cum[s, d - 1] = Σ_{Δ<d} γ^Δ m(s, Δ): the wait rewards of an interval, discounted
+    # from its pull (γ = 1: the plain sums)
+    mapr = game.scheduling_problem.map_reward
+    ages = np.arange(1, mapr.shape[1] + 1)
     wait_cum = np.concatenate(
-        [np.zeros((S, 1)), np.cumsum(game.scheduling_problem.map_reward, axis=1)], axis=1
+        [np.zeros((S, 1)), np.cumsum(mapr * game.discount ** ages[None, :], axis=1)], axis=1
     )
+    disc = np.array([game.weight(t) for t in range(N)])
     ends = np.array([game.observation_end(t) for t in range(N)])
     mu0 = np.asarray(game.source.mu0)
     rp = 1.0 - game.beta
@@ -272,7 +278,7 @@ def bob_tree(game: TimingGame, *, max_sequences: int = DEFAULT_MAX_SEQUENCES) ->
         seq = n_seq + np.arange(inf.size)
         out["seq_inf"].append(n_inf + inf)
         out["seq_tau"].append(tau)
-        out["rew"].append(pi[inf] * (rp + wait_cum[sk[inf], tau - 1]))
+        out["rew"].append(pi[inf] * disc[tk[inf]] * (rp + wait_cum[sk[inf], tau - 1]))
         # Eve's joint: sequence (h, τ) covers the t with t_k <= L_t < t_k + τ
         t_seq = tk[inf]
         for t in range(N):
@@ -286,7 +292,7 @@ def bob_tree(game: TimingGame, *, max_sequences: int = DEFAULT_MAX_SEQUENCES) ->
             law[after] = Pw[age[after], sk[h[after]]]
             before = ~after
             law[before] = win[h[before], D + age[before]]
-            w = pi[h, None] * law
+            w = (pi[h] * disc[t])[:, None] * law
             nz_i, nz_s = np.nonzero(w)
             rows.append(nz_s)
             obs_key.append(pat[h[nz_i]] + (t << 40))
