@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -297,3 +298,77 @@ def test_game_entropy_payoff_and_user_chain(tmp_path, capsys):
     assert rc == 0
     d = json.loads(out)
     assert d["certificate"]["passed"] is True and d["game"]["payoff"] == "entropy"
+
+
+@pytest.mark.parametrize("eve", ["naive", "aware"])
+@pytest.mark.parametrize("rule", ["interval", "pull"])
+def test_leakage_ade_json_is_the_library_episode(capsys, eve, rule):
+    """`leakage --policy ade` runs the ADE a library user builds by hand (MPI's σ, the
+    best PP period, the options), on the same seed: same leakage at every step, and the
+    shares and switch counts recomputed here from that episode."""
+    from goeformal.countermeasures import ADE
+    from goeformal.scheduling import SchedulingProblem, schedule_baselines
+
+    rc, out, _ = run(capsys, "leakage", "--policy", "ade", "--eve", eve, "--ade-prediction",
+                     rule, "--l-min", "0.3", "--l-max", "0.5", "--D", "3", "--steps", "60",
+                     "--seed", "4", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    prob = SchedulingProblem(paper_chain(30, 32.0), beta=1.0, gamma=0.99, t_max=10)
+    base = schedule_baselines(prob)
+    ade = ADE(base.sigma, period=base.period, l_min=0.3, l_max=0.5, D=3, eve=eve,
+              prediction=rule)
+    ep = studies.simulate(prob.source, ade, 60, np.random.default_rng(4), beta=1.0)
+    assert d["leakage"] == ep.leakage.tolist()
+    assert (d["eve"], d["prediction"], d["period"]) == (eve, rule, base.period)
+    assert d["periodic_fraction"] == pytest.approx(np.mean(ep.mode == 1))
+    assert d["above_lmax_fraction"] == pytest.approx(np.mean(ep.leakage > 0.5 + 1e-12))
+    modes = [0, *ep.mode.tolist()]
+    ups = sum(b > a for a, b in itertools.pairwise(modes))
+    downs = sum(b < a for a, b in itertools.pairwise(modes))
+    assert (d["switches_to_periodic"], d["switches_to_goal"]) == (ups, downs)
+
+
+def test_leakage_period_option_sets_pp(capsys):
+    rc, out, _ = run(capsys, "leakage", "--policy", "pp", "--period", "3", "--steps", "12",
+                     "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert d["period"] == 3 and d["periodic_fraction"] == 1.0
+    assert d["transmission_rate"] == pytest.approx(4 / 12)  # pulls at 0, 3, 6, 9
+
+
+def test_leakage_long_episodes_refuse_or_stream(capsys, tmp_path):
+    # a billion steps: refused at once (no simulation, no billion-entry JSON)
+    rc, out, err = run(capsys, "leakage", "--steps", "1000000000", "--json")
+    assert (rc, out) == (1, "") and err.startswith("error: --steps: ")
+    # above the JSON's trace limit without a file: refused, naming --trace
+    from goeformal.studies.reports import MAX_JSON_TRACE
+
+    rc, out, err = run(capsys, "leakage", "--steps", str(MAX_JSON_TRACE + 1), "--json")
+    assert (rc, out) == (1, "") and err.startswith("error: --trace: ")
+    # with --trace the per-step trace goes to the file and the JSON keeps the summary
+    path = tmp_path / "trace.csv"
+    rc, out, _ = run(capsys, "leakage", "--policy", "ade", "--steps", "80", "--trace",
+                     str(path), "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert "leakage" not in d and d["trace"] == str(path)
+    rows = path.read_text().splitlines()
+    assert rows[0] == "step,leakage,pull,mode" and len(rows) == 81
+    rc, out, _ = run(capsys, "leakage", "--policy", "ade", "--steps", "80", "--json")
+    want = json.loads(out)["leakage"]
+    assert [float(r.split(",")[1]) for r in rows[1:]] == want
+    assert np.mean([float(r.split(",")[1]) for r in rows[1:]]) == pytest.approx(
+        d["mean_leakage"])
+
+
+def test_simulate_reports_progress_on_long_episodes():
+    from goeformal.scheduling import TimingPolicy
+
+    seen = []
+    src = paper_chain(4, 2.0)
+    studies.simulate(src, TimingPolicy([1, 2, 1, 2], 2), 250, np.random.default_rng(0),
+                     beta=0.5, D=1, progress=lambda done, total: seen.append((done, total)))
+    assert seen[-1] == (250, 250) and len(seen) == 125  # every 1 % (2 steps), in order
+    assert [d for d, _ in seen] == sorted(d for d, _ in seen)

@@ -25,7 +25,7 @@ app = typer.Typer(
 )
 
 Reading = StrEnum("Reading", {"printed": "printed", "inverse": "inverse"})
-PolicyOpt = StrEnum("PolicyOpt", {"mpi": "mpi", "pp": "pp"})
+PolicyOpt = StrEnum("PolicyOpt", {"mpi": "mpi", "pp": "pp", "ade": "ade"})
 SmootherOpt = StrEnum("SmootherOpt", {"exact": "exact", "paper": "paper"})
 EveOpt = StrEnum("EveOpt", {"naive": "naive", "aware": "aware"})
 PayoffOpt = StrEnum("PayoffOpt", {"accuracy": "accuracy", "entropy": "entropy"})
@@ -73,7 +73,7 @@ def emit(obj: dict[str, Any], as_json: bool) -> None:
     Console().print(table)
 
 @contextmanager
-def progress(enabled: bool):
+def progress(enabled: bool, label: str = "episodes"):
     """A rich progress bar on stderr, started by the first report (not before validation)."""
     from contextlib import ExitStack
 
@@ -86,9 +86,9 @@ def progress(enabled: bool):
                 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
                 cols = (BarColumn(), TextColumn("{task.completed}/{task.total}"))
-                p = stack.enter_context(Progress(TextColumn("episodes"), *cols,
+                p = stack.enter_context(Progress(TextColumn(label), *cols,
                                                  TimeElapsedColumn(), console=Console(stderr=True)))
-                bar.extend([p, p.add_task("episodes", total=total)])
+                bar.extend([p, p.add_task(label, total=total)])
             bar[0].update(bar[1], completed=done, total=total)
 
         yield report if enabled else None

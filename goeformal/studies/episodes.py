@@ -106,6 +106,13 @@ class EpisodeResult(Result):
     mode: NDArray[np.int64]
     D: int
 
+    def switches(self) -> dict[str, int]:
+        """How often ADE's mode changed: ``to_periodic`` (σ → PP, ``L_sem >= L_max``) and
+        ``to_goal`` (PP → σ, ``L_per < L_min``); both 0 for a fixed policy."""
+        step = np.diff(self.mode, prepend=0)  # ADE starts in mode 0 before step 0
+        return {"switches_to_periodic": int(np.sum(step > 0)),
+                "switches_to_goal": int(np.sum(step < 0))}
+
     def summary(self, l_max: float | None = None) -> dict[str, float | None]:
         """Mean reward, η_B, η_E, mean/max leakage, transmission rate (and, given
         ``l_max``, the fraction of steps with leakage above it). ``eve_accuracy`` is
@@ -124,6 +131,7 @@ class EpisodeResult(Result):
             "max_leakage": float(self.leakage.max()),
             "transmission_rate": float(self.pulls.mean()),
             "periodic_fraction": float(self.mode.mean()),
+            **self.switches(),
         }
         if l_max is not None:
             l_max = check_real(l_max, "l_max")
@@ -141,6 +149,7 @@ def simulate(
     D: int | None = None,
     smoother: Smoother | None = None,
     states: ArrayLike | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> EpisodeResult:
     """Simulate one episode of ``n_steps`` steps (step 0 is a pull of ``s(0) ~ mu0``).
 
@@ -151,6 +160,7 @@ def simulate(
     ``L_E(n; D)`` is recorded at every step. For a timing policy pass Eve's ``D`` (and
     optionally her ``smoother``); ADE owns both, so pass neither. ``states`` replays a
     given state path instead of sampling one (``rng`` is then unused and may be ``None``).
+    ``progress(done, n_steps)`` is called about every 1 % of the steps (long episodes).
 
     Examples
     --------
@@ -183,6 +193,11 @@ def simulate(
             raise InvalidArgument(
                 "states", f"states must be {n_steps} state indices in 0..{source.n_states - 1}"
             )
+    if progress is not None and not callable(progress):
+        raise InvalidArgument(
+            "progress", f"progress must be callable or None, got {type(progress).__name__}"
+        )
+    stride = max(1, n_steps // 100)
     D = tracker.D
     leak = np.empty(n_steps)
     guess = np.full(n_steps, -1, dtype=np.int64)
@@ -192,6 +207,8 @@ def simulate(
         pulls[n] = tracker.last_pull == n
         if g >= 0:
             guess[n - D] = g
+        if progress is not None and (n + 1) % stride == 0:
+            progress(n + 1, n_steps)
     # Bob's estimate and reward follow from the pulls: the last received state, aged.
     steps = np.arange(n_steps)
     last = np.maximum.accumulate(np.where(pulls, steps, 0))
