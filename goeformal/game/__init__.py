@@ -6,6 +6,8 @@
 * :mod:`~goeformal.game.history` — exact evaluation of history-dependent Bob strategies;
 * :mod:`~goeformal.game.sequence` — the sequence-form LP over every history-dependent Bob
   strategy (the true optimum);
+* :mod:`~goeformal.game.double_oracle` — stationary equilibria at scale: double oracle with
+  an exact MILP best response (no enumeration of Bob's ``T_max^|S|`` policies);
 * :mod:`~goeformal.game.solve` — :func:`solve_equilibrium`, the one entry point.
 
 Benchmarks against the value and the scaling study are experiments, in
@@ -13,6 +15,8 @@ Benchmarks against the value and the scaling study are experiments, in
 ``proofs/compact_lp.md``.
 """
 
+from goeformal.game.double_oracle import *  # noqa: F403
+from goeformal.game.double_oracle import __all__ as _double_oracle_all
 from goeformal.game.entropy import *  # noqa: F403
 from goeformal.game.entropy import __all__ as _entropy_all
 from goeformal.game.history import *  # noqa: F403
@@ -26,4 +30,5 @@ from goeformal.game.sequence import __all__ as _sequence_all
 from goeformal.game.solve import *  # noqa: F403
 from goeformal.game.solve import __all__ as _solve_all
 
-__all__ = [*_model_all, *_lp_all, *_entropy_all, *_history_all, *_sequence_all, *_solve_all]
+__all__ = [*_model_all, *_lp_all, *_entropy_all, *_history_all, *_sequence_all, *_solve_all,
+           *_double_oracle_all]

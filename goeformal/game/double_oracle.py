@@ -125,9 +125,11 @@ class PullGraph(Result):
         ``link @ [v, x] <= 0``: the flows choosing ``τ`` after state ``s`` at pull time
         ``t_k`` sum to at most ``Pr(s(t_k) = s) x[s, τ]``.
     reward : ndarray, shape (n_flows,)
-        Bob's reward per unit of flow (zero on tagged flows).
+        Bob's (discounted) reward per unit of flow: ``γ^{t_k} [(1 - β) + Σ_{Δ<d} γ^Δ
+        m(s, Δ)]``, ``d = min(τ, N - t_k)``; zero on tagged flows.
     joint : scipy.sparse.csr_matrix, shape (K |S|, n_flows)
-        Row ``i |S| + s``: the coefficient of ``v`` in ``W[observations[i], s]``.
+        Row ``i |S| + s``: the coefficient of ``v`` in ``W[observations[i], s]`` (which
+        carries the weight ``γ^t`` of its step, as in :class:`GameTables`).
     """
 
     game: TimingGame
@@ -193,8 +195,8 @@ def pull_graph(game: TimingGame, *, max_variables: int = DEFAULT_MAX_VARIABLES) 
     >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.3, 0.7]]), horizon=3, D=0,
     ...                beta=0.5, epsilon=1.0, t_max=2)
     >>> pg = pull_graph(g)
-    >>> pg.n_flows, pg.n_binaries, pg.observations[:3]
-    (12, 4, ((0, (0,)), (1, (0,)), (1, (0, 1))))
+    >>> pg.n_flows, pg.n_binaries, pg.observations[:3]   # 4 patterns x 2 states x 2 τ
+    (16, 4, ((0, (0,)), (1, (0,)), (1, (0, 1))))
     """
     check_type(game, "game", TimingGame)
     max_variables = check_int(max_variables, "max_variables", low=1)
@@ -214,8 +216,12 @@ def pull_graph(game: TimingGame, *, max_variables: int = DEFAULT_MAX_VARIABLES) 
     prior = [np.asarray(game.source.mu0, dtype=float)]
     for _ in range(1, N):
         prior.append(prior[-1] @ Pw[1])
+    # wait_cum[s, d - 1] = Σ_{Δ<d} γ^Δ m(s, Δ): an interval's wait rewards, discounted from
+    # its pull (as in bob_tree); the pull at t_k itself is weighted γ^{t_k}
+    mapr = game.scheduling_problem.map_reward
+    ages = np.arange(1, mapr.shape[1] + 1)
     wait_cum = np.concatenate(
-        [np.zeros((S, 1)), np.cumsum(game.scheduling_problem.map_reward, axis=1)], axis=1
+        [np.zeros((S, 1)), np.cumsum(mapr * game.discount ** ages[None, :], axis=1)], axis=1
     )
     rp = 1.0 - game.beta
     # every pattern, parents before children
@@ -258,7 +264,7 @@ def pull_graph(game: TimingGame, *, max_variables: int = DEFAULT_MAX_VARIABLES) 
                 a_var[i, s, tau] = v = n_var
                 n_var += 1
                 d = min(tau, N - tk)
-                reward.append(rp + float(wait_cum[s, d - 1]))
+                reward.append(game.weight(tk) * (rp + float(wait_cum[s, d - 1])))
                 var_x.append(s * T + tau - 1)
                 link_key.append((tk, s, tau))
                 eq_r.append(row)
@@ -345,7 +351,9 @@ def pull_graph(game: TimingGame, *, max_variables: int = DEFAULT_MAX_VARIABLES) 
     lc = list(range(n_action)) + [n_flows + s * T + tau - 1 for _, s, tau in keys]
     lv = [1.0] * n_action + [-float(prior[tk][s]) for tk, s, _ in keys]
     link = sp.csr_matrix((lv, (lr, lc)), shape=(len(keys), n_flows + S * T))
-    joint = sp.csr_matrix((jv, (jr, jc)), shape=(len(observations) * S, n_flows))
+    weight = np.repeat([game.weight(t) for t, _ in observations], S)  # γ^t on step t's rows
+    jw = np.asarray(jv) * weight[np.asarray(jr, dtype=np.int64)] if jv else np.asarray(jv)
+    joint = sp.csr_matrix((jw, (jr, jc)), shape=(len(observations) * S, n_flows))
     return PullGraph(game, tuple(observations), flow_eq, np.asarray(rhs), link,
                      np.asarray(reward), joint, n_action, index)
 
@@ -490,10 +498,16 @@ def stationary_best_response(
     >>> from goeformal.chains import MarkovSource
     >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.3, 0.7]]), horizon=3, D=1,
     ...                beta=0.5, epsilon=1.0, t_max=2)
+    >>> from goeformal.game import game_tables, payoff_against
     >>> pg = pull_graph(g)
-    >>> br = stationary_best_response(pg, pg.prior_guess())
-    >>> br.sigma.tolist(), round(br.value, 6), br.milp_gap <= 1e-9
-    ([2, 2], 0.35, True)
+    >>> q = pg.prior_guess()                     # a blind Eve
+    >>> br = stationary_best_response(pg, q)
+    >>> tab = game_tables(g)                     # brute force over the 4 policies
+    >>> every = payoff_against(tab, q[pg.rows_of(tab.observations)])
+    >>> br.sigma.tolist() == tab.policies[every.argmax()].tolist(), br.milp_gap <= 1e-9
+    (True, True)
+    >>> bool(abs(br.value - every.max()) < 1e-12)
+    True
     """
     check_type(graph, "graph", PullGraph)
     qq = _as_q(graph, q)

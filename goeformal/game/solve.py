@@ -1,7 +1,9 @@
 """One entry point to the game's equilibria: :func:`solve_equilibrium`.
 
 ``bob="stationary"`` solves the game over mixtures of stationary timing policies ``σ``
-(the compact LP or Dantzig's explicit LP, :mod:`goeformal.game.lp`); ``bob="history"``
+(the compact LP or Dantzig's explicit LP, :mod:`goeformal.game.lp`, or the double oracle
+of :mod:`goeformal.game.double_oracle` when Bob's ``T_max^|S|`` policies are too many to
+tabulate); ``bob="history"``
 over every history-dependent strategy of Bob, by the sequence form
 (:mod:`goeformal.game.sequence`): the true optimum against which ADE is benchmarked.
 """
@@ -12,6 +14,7 @@ from typing import Literal
 
 from goeformal._validation import check_choice, check_type
 from goeformal.errors import InvalidArgument
+from goeformal.game.double_oracle import DoubleOracleEquilibrium, solve_double_oracle
 from goeformal.game.lp import (
     DEFAULT_MAX_ENTRIES,
     DEFAULT_TOL,
@@ -40,14 +43,14 @@ def solve_equilibrium(
     game: TimingGame,
     *,
     bob: Literal["stationary", "history"] = "stationary",
-    method: Literal["compact", "explicit", "sequence-form"] | None = None,
+    method: Literal["compact", "explicit", "double-oracle", "sequence-form"] | None = None,
     solver: LPSolver = "HIGHS",
     tol: float = DEFAULT_TOL,
     max_entries: int = DEFAULT_MAX_ENTRIES,
     max_sequences: int = DEFAULT_MAX_SEQUENCES,
     tables: GameTables | None = None,
     tree: BobTree | None = None,
-) -> Equilibrium | HistoryEquilibrium:
+) -> Equilibrium | DoubleOracleEquilibrium | HistoryEquilibrium:
     """Certified equilibrium of the finite timing game (Theorem 1).
 
     Parameters
@@ -56,10 +59,14 @@ def solve_equilibrium(
     bob : {"stationary", "history"}
         Bob's strategy class: mixtures of stationary ``σ`` (the game of Theorem 1), or
         every history-dependent strategy (perfect recall; the true optimum).
-    method : {"compact", "explicit"} for ``bob="stationary"`` (default ``"compact"``);
+    method : {"compact", "explicit", "double-oracle"} for ``bob="stationary"`` (default
+        ``"compact"``);
         ``"sequence-form"`` (the default and only method) for ``bob="history"``.
         ``"explicit"``: Dantzig's LP on the full payoff matrix (refused above
-        ``max_entries``); ``"compact"``: the epigraph LP of ``proofs/compact_lp.md``.
+        ``max_entries``); ``"compact"``: the epigraph LP of ``proofs/compact_lp.md``;
+        ``"double-oracle"``: the compact LP over a working set grown by an exact MILP best
+        response (``proofs/double_oracle.md``; no tables of all policies, so ``tables`` is
+        not accepted).
     solver : {"HIGHS", "CLARABEL"}
         LP solver of the stationary methods (the sequence form uses HiGHS).
     tol : float
@@ -93,8 +100,16 @@ def solve_equilibrium(
             )
         return solve_sequence_form(game, tol=tol, max_sequences=max_sequences, tree=tree)
     method = "compact" if method is None else method
-    check_choice(method, "method", ("compact", "explicit"))
+    check_choice(method, "method", ("compact", "explicit", "double-oracle"))
     _check_solver(solver)
+    if method == "double-oracle":
+        if tables is not None:
+            raise InvalidArgument(
+                "tables", "method='double-oracle' builds no tables of all policies; "
+                "pass tables=None")
+        if solver != "HIGHS":
+            raise InvalidArgument("solver", "method='double-oracle' runs on HiGHS only")
+        return solve_double_oracle(game, tol=tol)
     tab = game_tables(game) if tables is None else _check_tables(tables)
     if tab.game is not game:
         raise InvalidArgument("tables", "tables were computed for a different game")
