@@ -7,9 +7,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from goeformal.scheduling import TimingPolicy
-
-from . import properties as pr
-from . import strategies as gs
+from goeformal.testing import properties as pr
+from goeformal.testing import strategies as gs
 
 _ANY = st.one_of(
     gs.ergodic_chains(), gs.with_zeros_chains(), gs.periodic_chains(), gs.reducible_chains()

@@ -19,27 +19,10 @@ import math
 import numpy as np
 import pytest
 from hypothesis import assume, given
-from hypothesis import strategies as st
 
-from goeformal.chains import MarkovSource
-
-from . import strategies as gs
+from goeformal.testing import strategies as gs
 
 game = pytest.importorskip("goeformal.game")
-
-@st.composite
-def games(draw, n_max: int = 3, horizon_max: int = 4, D_max: int = 2):
-    chain = draw(st.one_of(gs.ergodic_chains(n_max=n_max), gs.with_zeros_chains(n_max=n_max)))
-    mu0 = draw(gs.distributions(chain.n))
-    src = MarkovSource(chain.P, mu0)
-    return game.TimingGame(
-        src,
-        horizon=draw(st.integers(1, horizon_max)),
-        D=draw(st.integers(0, D_max)),
-        beta=draw(st.integers(0, 20)) / 10,
-        epsilon=draw(st.integers(0, 20)) / 10,
-        t_max=draw(st.integers(1, 3 if chain.n <= 2 else 2)),
-    )
 
 
 def enumerate_tables(g):
@@ -76,8 +59,8 @@ def enumerate_tables(g):
     return out
 
 
-GAMES = games()
-LP_GAMES = games(horizon_max=3, D_max=1)
+GAMES = gs.timing_games()
+LP_GAMES = gs.timing_games(horizon=(1, 3), D=(0, 1))
 
 
 def tables_match(g):

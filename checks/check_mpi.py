@@ -6,9 +6,10 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from . import properties as pr
+from goeformal.testing import properties as pr
+from goeformal.testing import strategies as gs
+
 from . import search
-from . import strategies as gs
 
 _CHAINS = st.one_of(gs.ergodic_chains(), gs.with_zeros_chains(), gs.near_deterministic_chains())
 

@@ -11,9 +11,11 @@ import numpy as np
 from hypothesis import assume, event, given
 from hypothesis import strategies as st
 
-from . import properties as pr
+from goeformal.testing import oracles as orc
+from goeformal.testing import properties as pr
+from goeformal.testing import strategies as gs
+
 from . import search
-from . import strategies as gs
 
 CASES = gs.eve_cases()
 CASES_D = st.tuples(gs.eve_cases(), st.integers(0, 4))
@@ -144,7 +146,7 @@ def silent_tail_cases(draw, general_share: int = 20):
     P, mu0, sig = case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma)
     options = []
     for tK in np.flatnonzero(y):
-        fK, _ = pr.exact_posteriors(P, mu0, sig, y[: tK + 1])
+        fK, _ = orc.exact_posteriors(P, mu0, sig, y[: tK + 1])
         m = int(sig[fK[tK] > 0].min())
         if m >= 2:
             options.append((int(tK), m))
@@ -212,8 +214,8 @@ def _exists(name: str):
 
 def _own_min_leakage(case, D) -> float:
     P, mu0, sig, y = case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma), case.pulls
-    h = pr.entropy2(pr.cesaro_law(P, mu0))
-    return min(pr.exact_leakage(P, mu0, sig, y[: n + 1], D, h) for n in range(y.size))
+    h = orc.entropy2(orc.cesaro_law(P, mu0))
+    return min(orc.path_leakage(P, mu0, sig, y[: n + 1], D, h) for n in range(y.size))
 
 
 def test_negative_leakage_exists():

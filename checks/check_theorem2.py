@@ -13,10 +13,11 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from goeformal.chains import MarkovSource, stationary_distribution
+from goeformal.testing import oracles as orc
+from goeformal.testing import properties as pr
+from goeformal.testing import strategies as gs
 
-from . import properties as pr
 from . import search
-from . import strategies as gs
 
 # --------------------------------------------------------------------------- Lemma 1
 
@@ -48,7 +49,7 @@ FA_BOUND = st.tuples(search.pp_cases(gs.any_chains()), st.integers(0, 5), st.int
 
 def fa_bound(args, **impl):
     case, D, n = args
-    mu = pr.cesaro_law(case.chain.P, np.asarray(case.mu0))
+    mu = orc.cesaro_law(case.chain.P, np.asarray(case.mu0))
     pr.prop_pp_fannes_bound(case.source, mu, case.period, D, n, **impl)
 
 
@@ -75,7 +76,7 @@ VANISH = st.tuples(
 
 def vanish(args, **impl):
     case, D, eps = args
-    mu = pr.cesaro_law(case.chain.P, np.asarray(case.mu0))
+    mu = orc.cesaro_law(case.chain.P, np.asarray(case.mu0))
     assume(pr.blind_settling_time(case.chain.P, case.source.mu0, mu, eps, 400) is not None)
     pr.prop_pp_vanishes(case.source, mu, case.period, D, eps, **impl)
 

@@ -14,19 +14,21 @@ is an initial conftest, loaded before hypothesis's plugin applies the option).
 
 The existence checks (``hypothesis.find``) scale their budget with the profile through
 :func:`checks.search.find_example`.
+
+The settings these profiles share with the public ``goeformal-ci`` and
+``goeformal-thorough`` profiles come from :mod:`goeformal.testing.profiles`; ``ci`` runs
+more examples than ``goeformal-ci`` (the project's own theorems deserve them).
 """
 
 from __future__ import annotations
 
 import os
 
-from hypothesis import HealthCheck, settings
+from hypothesis import settings
 
-_COMMON = {
-    "deadline": None,
-    "print_blob": True,
-    "suppress_health_check": [HealthCheck.too_slow, HealthCheck.filter_too_much],
-}
+from goeformal.testing.profiles import common_settings
+
+_COMMON = common_settings()
 
 settings.register_profile("ci", max_examples=1000, derandomize=True, database=None, **_COMMON)
 settings.register_profile("thorough", max_examples=20_000, **_COMMON)

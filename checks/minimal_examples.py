@@ -18,12 +18,13 @@ from hypothesis import settings
 
 import goeformal.eavesdropping as ev
 import goeformal.scheduling as sch
+from goeformal.testing import oracles as orc
+from goeformal.testing import properties as pr
 
 from . import (
     conftest,  # noqa: F401  (registers the profiles)
     search,
 )
-from . import properties as pr
 
 
 def _fmt(a) -> str:
@@ -62,7 +63,7 @@ def report_negative(args) -> None:
     case, D = args
     tr = ev.leakage_trace(case.model, case.pulls, D)
     n = int(np.argmin(tr.leakage))
-    post, _ = pr.exact_posteriors(case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma),
+    post, _ = orc.exact_posteriors(case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma),
                                   case.pulls[: n + 1])
     print("  P =", _fmt(case.chain.P).replace("\n", "\n      "))
     print("  μ0 =", _fmt(case.mu0), " μ =", _fmt(case.source.stationary), " σ =", case.sigma)
@@ -74,7 +75,7 @@ def report_negative(args) -> None:
 
 def report_paper(case) -> None:
     y = case.pulls
-    exact, _ = pr.exact_posteriors(case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma), y)
+    exact, _ = orc.exact_posteriors(case.chain.P, np.asarray(case.mu0), np.asarray(case.sigma), y)
     paper = ev.smooth(case.model, y, smoother="paper").posteriors
     print("  P =", _fmt(case.chain.P).replace("\n", "\n      "))
     print("  μ0 =", _fmt(case.mu0), " σ =", case.sigma, " path =", case.path)
@@ -91,12 +92,12 @@ def report_talli(case) -> None:
     print("  P =", _fmt(P).replace("\n", "\n      "))
     print("  μ0 =", _fmt(mu0), f" β = {b}  γ = {g}  t_max = {prob.t_max}")
     print("  MPI σ =", res.policy.sigma.tolist(),
-          f" average {pr.average_reward(P, mu0, b, res.policy.sigma):.6f}",
-          f" discounted {pr.discounted_from_start(P, mu0, b, g, res.policy.sigma):.6f}")
+          f" average {orc.average_reward(P, mu0, b, res.policy.sigma):.6f}",
+          f" discounted {orc.discounted_from_start(P, mu0, b, g, res.policy.sigma):.6f}")
     for T in range(1, prob.t_max + 1):
         sig = np.full(prob.n_states, T)
-        print(f"  PP T={T}: average {pr.average_reward(P, mu0, b, sig):.6f}",
-              f" discounted {pr.discounted_from_start(P, mu0, b, g, sig):.6f}")
+        print(f"  PP T={T}: average {orc.average_reward(P, mu0, b, sig):.6f}",
+              f" discounted {orc.discounted_from_start(P, mu0, b, g, sig):.6f}")
 
 
 REPORTS = {

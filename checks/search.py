@@ -21,9 +21,8 @@ from hypothesis import strategies as st
 import goeformal.eavesdropping as ev
 import goeformal.scheduling as sch
 from goeformal.chains import MarkovSource
-
-from . import properties as pr
-from . import strategies as gs
+from goeformal.testing import properties as pr
+from goeformal.testing import strategies as gs
 
 #: Steps after which a leakage that tends to 0 must be small on the drawn chains (their
 #: cyclic blocks mix in a few dozen steps).

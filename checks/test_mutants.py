@@ -24,28 +24,33 @@ from hypothesis.errors import NoSuchExample
 import goeformal.eavesdropping as ev
 import goeformal.scheduling as sch
 from goeformal.chains import entropy_bits
+from goeformal.testing import assert_posteriors_exact
+from goeformal.testing import oracles as orc
+from goeformal.testing import properties as pr
 
 from . import check_entropy as ce
 from . import check_mpi as cm
 from . import check_smoothing as cs
 from . import check_theorem2 as ct
-from . import properties as pr
 from . import search
 
 BUDGET = 400
 
-_CHECKS_DIR = Path(__file__).resolve().parent
+#: Where the properties live: ``checks/`` (the game's) and the public
+#: :mod:`goeformal.testing` (the others, and its assertions).
+_PROPERTY_DIRS = (Path(__file__).resolve().parent, Path(pr.__file__).resolve().parent)
 
 
 def _failing_property(exc: AssertionError) -> str | None:
-    """The ``checks/`` function whose own ``assert`` raised ``exc`` (the innermost frame of
-    its traceback), or ``None`` if the assertion came from elsewhere."""
+    """The property function whose own ``assert`` (or ``raise AssertionError``) raised
+    ``exc`` (the innermost frame of its traceback), or ``None`` if the assertion came from
+    elsewhere."""
     tb = exc.__traceback__
     last = None
     while tb is not None:
         last = tb.tb_frame
         tb = tb.tb_next
-    if last is None or Path(last.f_code.co_filename).resolve().parent != _CHECKS_DIR:
+    if last is None or Path(last.f_code.co_filename).resolve().parent not in _PROPERTY_DIRS:
         return None
     return last.f_code.co_name
 
@@ -109,13 +114,13 @@ def _ignore_silence(self, ep, u):
 
 def test_smoother_that_ignores_the_silence_is_caught(monkeypatch):
     monkeypatch.setattr(ev.EveTracker, "_mask", _ignore_silence)
-    caught(cs.CASES, cs.smoother_exact, by=pr.prop_smoother_exact)
+    caught(cs.CASES, cs.smoother_exact, by=assert_posteriors_exact)
     caught(cs.CASES_D, cs.leakage_definition, by=pr.prop_leakage_exact_and_in_range)
 
 
 def test_paper_method_is_not_the_exact_smoother():
     paper = lambda model, y: ev.smooth(model, y, smoother="paper")  # noqa: E731
-    caught(cs.CASES, cs.smoother_exact, by=pr.prop_smoother_exact, smoother=paper)
+    caught(cs.CASES, cs.smoother_exact, by=assert_posteriors_exact, smoother=paper)
 
 
 def test_unnormalised_smoother_is_caught():
@@ -174,7 +179,7 @@ def test_label_dependent_smoother_is_caught():
 
 def _blind_smoother(model, y, **kw):
     """Ignores the pulls: μ0 P^m."""
-    post = pr.blind_laws(model.source.P, model.source.mu0, len(y) - 1)
+    post = orc.blind_laws(model.source.P, model.source.mu0, len(y) - 1)
     return ev.SmoothingResult(post, 0.0, "blind")
 
 
@@ -252,11 +257,11 @@ def test_too_tight_entropy_bound_is_caught():
     caught(ct.FA_PAIRS, ct.fa_pairs, by=pr.prop_fannes_audenaert, bound=no_h2)
 
     def no_h2_term(P, mu0, mu, n, D):
-        laws = pr.blind_laws(P, mu0, n)
+        laws = orc.blind_laws(P, mu0, n)
         k = P.shape[0]
         return max(
-            pr.tv(laws[n - d], mu) * math.log2(max(k - 1, 1)) for d in range(min(D, n) + 1)
-        ) / pr.entropy2(mu)
+            orc.tv(laws[n - d], mu) * math.log2(max(k - 1, 1)) for d in range(min(D, n) + 1)
+        ) / orc.entropy2(mu)
 
     caught(ct.FA_BOUND, ct.fa_bound, by=pr.prop_pp_fannes_bound, bound=no_h2_term)
 
@@ -270,7 +275,7 @@ def test_underconfident_eve_breaks_the_mean_leakage_bound(monkeypatch):
 
 
 def test_clipped_leakage_finds_no_negative_leakage(monkeypatch):
-    patch_leakage(monkeypatch, lambda b, h: max(0.0, pr.leakage_of(np.asarray(b), h)))
+    patch_leakage(monkeypatch, lambda b, h: max(0.0, orc.leakage_of(np.asarray(b), h)))
     strategy, condition = search.SEARCHES["negative_leakage_any_mu0"]
     with pytest.raises(NoSuchExample):
         search.find_example(strategy, condition, budget=BUDGET, shrink=False)
@@ -288,7 +293,7 @@ def test_paper_method_equal_to_exact_finds_no_bridge_or_bK_counterexample(monkey
 
 
 def test_no_theorem2_counterexample_on_ergodic_chains():
-    from . import strategies as gs
+    from goeformal.testing import strategies as gs
 
     with pytest.raises(NoSuchExample):
         search.find_example(
@@ -314,8 +319,8 @@ def test_average_optimal_scheduler_has_no_average_counterexample():
     def average_optimal(problem, **kw):
         P, mu0, b = problem.source.P, problem.source.mu0, problem.beta
         sig = max(
-            pr.all_timing_policies(problem.n_states, problem.t_max),
-            key=lambda s: pr.average_reward(P, mu0, b, s),
+            orc.all_timing_policies(problem.n_states, problem.t_max),
+            key=lambda s: orc.average_reward(P, mu0, b, s),
         )
         pol = sch.TimingPolicy(sig, problem.t_max)
         return sch.ScheduleResult(np.zeros(0), np.zeros(0, bool), pol, 0, 0.0, True, "avg")

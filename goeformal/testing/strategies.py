@@ -1,0 +1,544 @@
+"""Hypothesis strategies: random Markov chains, initial laws, timing policies, Eve's
+models, pull patterns *sampled from the model* (so every pattern has positive
+probability) and timing games. They shrink to small, readable examples.
+
+The entry points for your own tests:
+
+* :func:`markov_sources`: a :class:`~goeformal.chains.MarkovSource` of a given kind;
+* :func:`timing_policies`: a stationary ``σ``;
+* :func:`eve_models`: an :class:`~goeformal.eavesdropping.EveModel` (source and ``σ``);
+* :func:`pull_patterns`: a pull pattern of positive probability under a model;
+* :func:`timing_games`: a small :class:`~goeformal.game.TimingGame`.
+
+The lower-level strategies (``*_chains`` drawing a :class:`Chain`, ``eve_cases``,
+``scheduling_cases``) are those of the project's own ``checks/``.
+
+Every chain is drawn as a matrix of non-negative weights (small integers, or
+``eps * integer`` for the near-deterministic kind) and normalised by rows, so a failing
+example prints exactly and shrinks towards the simplest matrix of its kind. The kind is
+guaranteed by construction, not by filtering:
+
+* ``ergodic``: a Hamiltonian cycle (drawn permutation) and one self-loop are forced
+  positive, so the chain is irreducible and aperiodic whatever the other weights;
+* ``periodic``: states get cyclic-class labels ``0..d-1`` (every class non-empty, ``d >= 2``)
+  and each state moves to *every* state of the next class with a positive weight, so the
+  chain is irreducible with period exactly ``d``;
+* ``reducible``: two closed ergodic blocks and optionally one transient state that
+  reaches everything;
+* ``near_deterministic``: one dominant transition per row (weight 1) and the others
+  ``eps * w`` with ``eps`` down to ``1e-6`` (ergodic variant: as above, with the cycle and
+  the self-loop carried by the small weights if need be);
+* ``with_zeros``: arbitrary weights in ``0..9`` with at least one positive per row
+  (reducible, periodic, with transient states... anything).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from hypothesis import assume
+from hypothesis import strategies as st
+
+from goeformal._validation import check_choice, check_int, check_type
+from goeformal.chains import MarkovSource
+from goeformal.eavesdropping import EveModel
+from goeformal.errors import InvalidArgument
+from goeformal.game import TimingGame
+from goeformal.scheduling import SchedulingProblem, TimingPolicy
+from goeformal.testing.oracles import pulls_of_path
+from goeformal.testing.profiles import register_profiles
+
+__all__ = [
+    "KINDS",
+    "Chain",
+    "EveCase",
+    "SchedulingCase",
+    "any_chains",
+    "chains",
+    "distributions",
+    "ergodic_chains",
+    "eve_cases",
+    "eve_models",
+    "iid_chains",
+    "markov_sources",
+    "near_deterministic_chains",
+    "periodic_chains",
+    "pull_patterns",
+    "pulls_of_path",
+    "reducible_chains",
+    "scheduling_cases",
+    "stationary_of",
+    "timing_games",
+    "timing_policies",
+    "with_zeros_chains",
+]
+
+EPSILONS = (1e-2, 1e-3, 1e-4, 1e-6)
+
+# so that settings.load_profile("goeformal-ci") works wherever the strategies are used
+register_profiles()
+
+
+# --------------------------------------------------------------------------- chains
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A drawn chain: ``P = W / W.sum(axis=1)``. ``labels`` are the cyclic classes of a
+    periodic chain, ``blocks`` the closed classes of a reducible one."""
+
+    kind: str
+    W: tuple[tuple[float, ...], ...]
+    labels: tuple[int, ...] | None = None
+    blocks: tuple[tuple[int, ...], ...] | None = None
+    P: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        W = np.asarray(self.W, dtype=float)
+        object.__setattr__(self, "P", W / W.sum(axis=1, keepdims=True))
+
+    @property
+    def n(self) -> int:
+        return len(self.W)
+
+    @property
+    def period(self) -> int:
+        return 1 if self.labels is None else max(self.labels) + 1
+
+
+def _square(n: int, elements: st.SearchStrategy) -> st.SearchStrategy:
+    return st.lists(
+        st.lists(elements, min_size=n, max_size=n), min_size=n, max_size=n
+    )
+
+
+def _freeze(W: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    return tuple(tuple(int(x) if float(x).is_integer() else float(x) for x in row) for row in W)
+
+
+def _force_cycle_and_loop(draw, W: np.ndarray, positive: st.SearchStrategy) -> None:
+    """Make ``W`` irreducible and aperiodic: a drawn Hamiltonian cycle plus a self-loop,
+    with weights drawn from ``positive``."""
+    n = W.shape[0]
+    perm = draw(st.permutations(range(n)))
+    for i in range(n):
+        a, b = perm[i], perm[(i + 1) % n]
+        W[a, b] = max(W[a, b], draw(positive))
+    W[perm[0], perm[0]] = max(W[perm[0], perm[0]], draw(positive))
+
+
+@st.composite
+def ergodic_chains(draw, n_min: int = 2, n_max: int = 4) -> Chain:
+    n = draw(st.integers(n_min, n_max))
+    W = np.array(draw(_square(n, st.integers(0, 9))), dtype=float)
+    _force_cycle_and_loop(draw, W, st.integers(1, 9))
+    return Chain("ergodic", _freeze(W))
+
+
+@st.composite
+def periodic_chains(draw, n_max: int = 5, d_max: int | None = None, n_min: int = 2) -> Chain:
+    n = draw(st.integers(max(2, n_min), n_max))
+    d = draw(st.integers(2, min(n, d_max or n)))
+    labels = list(range(d)) + draw(st.lists(st.integers(0, d - 1), min_size=n - d, max_size=n - d))
+    perm = draw(st.permutations(range(n)))
+    labels = [labels[perm[i]] for i in range(n)]
+    W = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            if labels[j] == (labels[i] + 1) % d:
+                W[i, j] = draw(st.integers(1, 9))
+    return Chain("periodic", _freeze(W), labels=tuple(labels))
+
+
+@st.composite
+def reducible_chains(draw, n_max: int = 5, n_min: int = 2) -> Chain:
+    transient = draw(st.booleans()) if n_max >= 3 else False
+    n_blocks_total = draw(st.integers(max(2, n_min - int(transient)), n_max - int(transient)))
+    size_a = draw(st.integers(1, n_blocks_total - 1))
+    n = n_blocks_total + int(transient)
+    perm = draw(st.permutations(range(n)))
+    a = sorted(perm[:size_a])
+    b = sorted(perm[size_a:n_blocks_total])
+    W = np.zeros((n, n))
+    for block in (a, b):
+        k = len(block)
+        sub = np.array(draw(_square(k, st.integers(0, 9))), dtype=float)
+        _force_cycle_and_loop(draw, sub, st.integers(1, 9))
+        W[np.ix_(block, block)] = sub
+    if transient:
+        t = perm[n - 1]
+        W[t] = draw(st.lists(st.integers(1, 9), min_size=n, max_size=n))
+    return Chain("reducible", _freeze(W), blocks=(tuple(a), tuple(b)))
+
+
+@st.composite
+def near_deterministic_chains(draw, n_min: int = 2, n_max: int = 4, ergodic: bool = False) -> Chain:
+    n = draw(st.integers(n_min, n_max))
+    eps = draw(st.sampled_from(EPSILONS))
+    W = np.array(draw(_square(n, st.integers(0, 9))), dtype=float) * eps
+    if ergodic:
+        _force_cycle_and_loop(draw, W, st.sampled_from([eps, 1.0]))
+    targets = draw(st.lists(st.integers(0, n - 1), min_size=n, max_size=n))
+    for i, j in enumerate(targets):
+        W[i, j] = 1.0
+    return Chain("near_deterministic" + ("_ergodic" if ergodic else ""), _freeze(W))
+
+
+@st.composite
+def with_zeros_chains(draw, n_min: int = 2, n_max: int = 4) -> Chain:
+    n = draw(st.integers(n_min, n_max))
+    W = np.array(draw(_square(n, st.integers(0, 9))), dtype=float)
+    for i in range(n):
+        if W[i].sum() == 0:
+            W[i, draw(st.integers(0, n - 1))] = draw(st.integers(1, 9))
+    return Chain("with_zeros", _freeze(W))
+
+
+@st.composite
+def iid_chains(draw, n_min: int = 2, n_max: int = 4) -> Chain:
+    """An i.i.d. source: every row of ``P`` is the same law (zeros allowed)."""
+    n = draw(st.integers(n_min, n_max))
+    row = draw(st.lists(st.integers(0, 9), min_size=n, max_size=n).filter(lambda r: sum(r) > 0))
+    return Chain("iid", _freeze(np.array([row] * n, dtype=float)))
+
+
+def any_chains(n_max: int = 4) -> st.SearchStrategy[Chain]:
+    """Every kind (the smoother must be exact on any chain)."""
+    return st.one_of(
+        ergodic_chains(n_max=n_max),
+        with_zeros_chains(n_max=n_max),
+        periodic_chains(n_max=n_max),
+        reducible_chains(n_max=max(n_max, 3)),
+        near_deterministic_chains(n_max=n_max),
+    )
+
+
+# --------------------------------------------------------------------------- laws
+
+
+@st.composite
+def distributions(draw, n: int, support: tuple[int, ...] | None = None) -> np.ndarray:
+    """A law on ``0..n-1`` from integer weights (point masses included), supported in
+    ``support`` if given."""
+    idx = list(range(n)) if support is None else list(support)
+    w = np.zeros(n)
+    w[idx] = draw(st.lists(st.integers(0, 9), min_size=len(idx), max_size=len(idx)))
+    if w.sum() == 0:
+        w[draw(st.sampled_from(idx))] = 1
+    return w / w.sum()
+
+
+def _stationary_block(P: np.ndarray, block: list[int]) -> np.ndarray:
+    Q = P[np.ix_(block, block)]
+    k = len(block)
+    A = np.vstack([Q.T - np.eye(k), np.ones((1, k))])
+    b = np.zeros(k + 1)
+    b[-1] = 1.0
+    pi = np.linalg.lstsq(A, b, rcond=None)[0]
+    return np.clip(pi, 0, None) / np.clip(pi, 0, None).sum()
+
+
+def stationary_of(chain: Chain, weights: tuple[float, ...] | None = None) -> np.ndarray:
+    """A stationary law of ``chain`` computed here (least squares on each closed block;
+    for a reducible chain the mixture of the block laws with ``weights``)."""
+    P, n = chain.P, chain.n
+    if chain.blocks is None:
+        return _stationary_block(P, list(range(n)))
+    w = (0.5, 0.5) if weights is None else weights
+    mu = np.zeros(n)
+    for wk, block in zip(w, chain.blocks, strict=True):
+        mu[list(block)] += wk * _stationary_block(P, list(block))
+    return mu / mu.sum()
+
+
+@st.composite
+def timing_policies(draw, n: int, t_max: int | None = None) -> TimingPolicy:
+    T = draw(st.integers(1, 4)) if t_max is None else t_max
+    return TimingPolicy(np.array(draw(st.lists(st.integers(1, T), min_size=n, max_size=n))), T)
+
+
+# --------------------------------------------------------------------------- Eve cases
+
+
+@dataclass(frozen=True)
+class EveCase:
+    chain: Chain
+    mu0: tuple[float, ...]
+    sigma: tuple[int, ...]
+    t_max: int
+    path: tuple[int, ...]
+
+    @property
+    def source(self) -> MarkovSource:
+        return MarkovSource(self.chain.P, np.asarray(self.mu0))
+
+    @property
+    def policy(self) -> TimingPolicy:
+        return TimingPolicy(np.asarray(self.sigma), self.t_max)
+
+    @property
+    def model(self) -> EveModel:
+        return EveModel(self.source, self.policy)
+
+    @property
+    def pulls(self) -> np.ndarray:
+        return pulls_of_path(np.asarray(self.path), np.asarray(self.sigma))
+
+    @property
+    def n(self) -> int:
+        return len(self.path) - 1
+
+
+def _has_entropy(chain: Chain, mu0: np.ndarray) -> bool:
+    try:
+        return MarkovSource(chain.P, mu0).stationary_entropy > 1e-9
+    except ValueError:
+        return False
+
+
+@st.composite
+def eve_cases(
+    draw,
+    chains: st.SearchStrategy[Chain] | None = None,
+    *,
+    n_max: int = 7,
+    n_min: int = 0,
+    paths_limit: int = 3000,
+    mu0: str = "any",
+    policy: str = "any",
+    t_max_max: int = 4,
+    sigma_min: int = 1,
+) -> EveCase:
+    """A chain, ``μ0`` (``"any"`` or ``"stationary"``), a timing policy (``"any"``, or
+    ``"periodic"``) and a state path of positive probability of length ``n + 1``, with
+    ``n_min <= n`` and ``|S|^(n+1) <= paths_limit`` (so the brute-force oracle stays
+    cheap; the cap wins over ``n_min``). The stationary
+    law of the chain from ``μ0`` is not a point mass (the leakage is defined). ``σ`` takes
+    values in ``sigma_min..t_max`` (``sigma_min = 2``: Bob never pulls twice in a row)."""
+    chain = draw(chains if chains is not None else any_chains())
+    n_states = chain.n
+    if mu0 == "stationary":
+        w = None
+        if chain.blocks is not None:
+            a = draw(st.integers(1, 9))
+            b = draw(st.integers(0 if a else 1, 9))
+            w = (a / (a + b), b / (a + b))
+        law = stationary_of(chain, w)
+    else:
+        law = draw(distributions(n_states))
+    # The leakage is undefined when the long-run law is a point mass (e.g. an absorbing
+    # state reached from every start): such draws are rejected.
+    assume(_has_entropy(chain, law))
+    T = draw(st.integers(max(1, sigma_min), t_max_max))
+    if policy == "periodic":
+        sigma = (draw(st.integers(sigma_min, T)),) * n_states
+    else:
+        sigma = tuple(
+            draw(st.lists(st.integers(sigma_min, T), min_size=n_states, max_size=n_states))
+        )
+    n_cap = max(0, int(math.log(paths_limit) // math.log(n_states)) - 1)
+    n = draw(st.integers(min(n_min, n_max, n_cap), min(n_max, n_cap)))
+    P = chain.P
+    path = [draw(st.sampled_from(np.flatnonzero(law > 0).tolist()))]
+    for _ in range(n):
+        path.append(draw(st.sampled_from(np.flatnonzero(P[path[-1]] > 0).tolist())))
+    return EveCase(chain, tuple(float(x) for x in law), sigma, T, tuple(path))
+
+
+# --------------------------------------------------------------------------- Bob
+
+
+@dataclass(frozen=True)
+class SchedulingCase:
+    chain: Chain
+    mu0: tuple[float, ...]
+    beta: float
+    gamma: float
+    t_max: int
+
+    @property
+    def problem(self) -> SchedulingProblem:
+        src = MarkovSource(self.chain.P, np.asarray(self.mu0))
+        return SchedulingProblem(src, beta=self.beta, gamma=self.gamma, t_max=self.t_max)
+
+
+GAMMAS = (0.0, 0.3, 0.5, 0.8, 0.9, 0.95, 0.99)
+
+
+@st.composite
+def scheduling_cases(
+    draw,
+    chains: st.SearchStrategy[Chain] | None = None,
+    *,
+    gammas: tuple[float, ...] = GAMMAS,
+    t_max_max: int = 4,
+    policies_limit: int = 256,
+) -> SchedulingCase:
+    """Bob's problem: a chain, ``μ0``, ``β in {0, 0.1, ..., 2}``, ``γ`` from ``gammas``,
+    ``t_max`` with ``t_max^|S| <= policies_limit`` (exhaustive search stays cheap)."""
+    chain = draw(chains if chains is not None else st.one_of(ergodic_chains(), with_zeros_chains()))
+    mu0 = draw(distributions(chain.n))
+    cap = max(1, min(t_max_max, int(np.floor(policies_limit ** (1 / chain.n) + 1e-9))))
+    return SchedulingCase(
+        chain,
+        tuple(float(x) for x in mu0),
+        draw(st.integers(0, 20)) / 10,
+        draw(st.sampled_from(gammas)),
+        draw(st.integers(1, cap)),
+    )
+
+
+# --------------------------------------------------------------------------- public API
+
+#: The kinds of :func:`markov_sources` (and :func:`chains`).
+KINDS: tuple[str, ...] = ("ergodic", "periodic", "reducible", "near-deterministic", "any")
+
+
+def _bounds(value: int | tuple[int, int], name: str, low: int) -> tuple[int, int]:
+    lo, hi = (value, value) if isinstance(value, int) else value
+    if isinstance(lo, bool) or isinstance(hi, bool) or not low <= lo <= hi:
+        raise InvalidArgument(
+            name, f"{name} must be an int >= {low} or a pair (low, high) with "
+            f"{low} <= low <= high, got {value!r}"
+        )
+    return int(lo), int(hi)
+
+
+def chains(kind: str = "any", n_states: int | tuple[int, int] = (2, 4)) -> st.SearchStrategy[Chain]:
+    """A :class:`Chain` (integer weights normalised by rows, with its cyclic classes or
+    closed blocks) of ``kind`` in :data:`KINDS`, with ``n_states`` states (an int or a
+    range ``(low, high)``; ``low >= 2``)."""
+    check_choice(kind, "kind", KINDS)
+    lo, hi = _bounds(n_states, "n_states", 2)
+    if kind == "ergodic":
+        return ergodic_chains(n_min=lo, n_max=hi)
+    if kind == "periodic":
+        return periodic_chains(n_min=lo, n_max=hi)
+    if kind == "reducible":
+        return reducible_chains(n_min=lo, n_max=hi)
+    if kind == "near-deterministic":
+        return near_deterministic_chains(n_min=lo, n_max=hi)
+    return st.one_of(
+        ergodic_chains(n_min=lo, n_max=hi),
+        with_zeros_chains(n_min=lo, n_max=hi),
+        periodic_chains(n_min=lo, n_max=hi),
+        reducible_chains(n_min=lo, n_max=hi),
+        near_deterministic_chains(n_min=lo, n_max=hi),
+    )
+
+
+@st.composite
+def _sources(
+    draw, chain_strategy: st.SearchStrategy[Chain], mu0: str, entropy: bool = True
+) -> MarkovSource:
+    chain = draw(chain_strategy)
+    if mu0 == "stationary":
+        w = None
+        if chain.blocks is not None:
+            a = draw(st.integers(1, 9))
+            b = draw(st.integers(0, 9))
+            w = (a / (a + b), b / (a + b))
+        law = stationary_of(chain, w)
+    else:
+        law = draw(distributions(chain.n))
+    # The leakage is undefined when the long-run law is a point mass (H(μ) = 0).
+    if entropy:
+        assume(_has_entropy(chain, law))
+    return MarkovSource(chain.P, law)
+
+
+def markov_sources(
+    *,
+    n_states: int | tuple[int, int] = (2, 4),
+    kind: str = "any",
+    mu0: str = "any",
+) -> st.SearchStrategy[MarkovSource]:
+    """A :class:`~goeformal.chains.MarkovSource` ``(P, μ0)`` with ``H(μ) > 0``.
+
+    Parameters
+    ----------
+    n_states : int or (int, int)
+        The number of states, or a range ``(low, high)`` (``low >= 2``).
+    kind : {"ergodic", "periodic", "reducible", "near-deterministic", "any"}
+        ``"ergodic"``: irreducible and aperiodic (a Hamiltonian cycle and a self-loop are
+        forced positive); ``"periodic"``: irreducible with period ``d >= 2``;
+        ``"reducible"``: two closed ergodic blocks (and maybe a transient state);
+        ``"near-deterministic"``: one dominant transition per row, the others down to
+        ``1e-6``; ``"any"``: all of these and arbitrary zero patterns.
+    mu0 : {"any", "stationary"}
+        An arbitrary initial law (point masses included), or a stationary one (for a
+        reducible chain a mixture of the blocks' laws).
+
+    ``P`` is drawn as small integer weights normalised by rows, so an example prints
+    exactly and shrinks towards the simplest chain of its kind.
+    """
+    check_choice(mu0, "mu0", ("any", "stationary"))
+    return _sources(chains(kind, n_states), mu0)
+
+
+@st.composite
+def eve_models(
+    draw,
+    sources: st.SearchStrategy[MarkovSource] | None = None,
+    *,
+    t_max: int | tuple[int, int] = (1, 4),
+    periodic: bool = False,
+) -> EveModel:
+    """An :class:`~goeformal.eavesdropping.EveModel`: a source (from ``sources``, default
+    :func:`markov_sources`) and a timing policy with ``t_max`` drawn in the range given
+    (``σ`` constant if ``periodic``)."""
+    lo, hi = _bounds(t_max, "t_max", 1)
+    src = draw(markov_sources() if sources is None else sources)
+    T = draw(st.integers(lo, hi))
+    if periodic:
+        return EveModel(src, TimingPolicy.periodic(draw(st.integers(1, T)), src.n_states, T))
+    return EveModel(src, draw(timing_policies(src.n_states, T)))
+
+
+@st.composite
+def pull_patterns(draw, model: EveModel, n: int) -> np.ndarray:
+    """A pull pattern ``y(0..n)`` of positive probability under ``model``: a state path
+    is drawn from ``(P, μ0)`` (only transitions of positive probability) and Bob's pulls
+    on it follow ``σ``. Shrinks towards the lowest-numbered states."""
+    check_type(model, "model", EveModel)
+    n = check_int(n, "n", low=0)
+    P, mu0 = model.source.P, model.source.mu0
+    path = [draw(st.sampled_from(np.flatnonzero(mu0 > 0).tolist()))]
+    for _ in range(n):
+        path.append(draw(st.sampled_from(np.flatnonzero(P[path[-1]] > 0).tolist())))
+    return pulls_of_path(np.asarray(path), model.policy.sigma)
+
+
+@st.composite
+def timing_games(
+    draw,
+    sources: st.SearchStrategy[MarkovSource] | None = None,
+    *,
+    horizon: int | tuple[int, int] = (1, 4),
+    D: int | tuple[int, int] = (0, 2),
+    t_max: int | tuple[int, int] | None = None,
+) -> TimingGame:
+    """A small :class:`~goeformal.game.TimingGame`: a source (default: ergodic or with
+    zeros, 2-3 states, any ``μ0``), ``horizon`` and ``D`` in the ranges given,
+    ``β, ε ∈ {0, 0.1, ..., 2}`` and ``t_max`` (default ``1..3`` for two states,
+    ``1..2`` above, so the tables stay small)."""
+    if sources is None:
+        sources = _sources(
+            st.one_of(ergodic_chains(n_max=3), with_zeros_chains(n_max=3)), "any", entropy=False
+        )
+    src = draw(sources)
+    h_lo, h_hi = _bounds(horizon, "horizon", 1)
+    d_lo, d_hi = _bounds(D, "D", 0)
+    t_lo, t_hi = (1, 3 if src.n_states <= 2 else 2) if t_max is None else _bounds(
+        t_max, "t_max", 1
+    )
+    return TimingGame(
+        src,
+        horizon=draw(st.integers(h_lo, h_hi)),
+        D=draw(st.integers(d_lo, d_hi)),
+        beta=draw(st.integers(0, 20)) / 10,
+        epsilon=draw(st.integers(0, 20)) / 10,
+        t_max=draw(st.integers(t_lo, t_hi)),
+    )
