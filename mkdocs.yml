@@ -45,6 +45,7 @@ nav:
       - Analyse your own chain: tutorials/own_chain.md
       - An exact equilibrium: tutorials/equilibrium.md
       - Check a theorem: tutorials/check_theorem.md
+      - Property-test your own countermeasure in CI: tutorials/testing.md
   - Model and conventions: model.md
   - Errata: errata.md
   - Errors and refused input: errors.md
@@ -59,6 +60,7 @@ nav:
       - goeformal.eavesdropping: api/eavesdropping.md
       - goeformal.countermeasures: api/countermeasures.md
       - goeformal.game: api/game.md
+      - goeformal.testing: api/testing.md
       - goeformal.errors: api/errors.md
       - goeformal.studies:
           - Overview: api/studies/index.md

@@ -10,13 +10,14 @@
 Both have no deadline (an exact evaluation is slower than hypothesis expects) and print
 the ``@reproduce_failure`` line of a failure. Load one with ``--goeformal-profile`` (the
 pytest plugin), ``--hypothesis-profile=goeformal-ci``, or
-``settings.load_profile("goeformal-ci")`` after :func:`register_profiles`. Importing
-this module needs no hypothesis; registering does.
+``settings.load_profile("goeformal-ci")`` after :func:`register_profiles` (importing
+:mod:`goeformal.testing.strategies` registers them). Importing this module needs no
+hypothesis; registering does.
 """
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 from typing import Any
 
 __all__ = [
@@ -37,8 +38,12 @@ PROFILES = {"ci": "goeformal-ci", "thorough": "goeformal-thorough"}
 
 
 def have_hypothesis() -> bool:
-    """Whether hypothesis is installed (without importing it)."""
-    return importlib.util.find_spec("hypothesis") is not None
+    """Whether hypothesis can be imported (imports it)."""
+    try:
+        importlib.import_module("hypothesis")
+    except ImportError:
+        return False
+    return True
 
 
 def common_settings() -> dict[str, Any]:

@@ -1,0 +1,314 @@
+"""goeformal.testing: exact_leakage against the path enumeration of
+goeformal.testing.oracles (written from the definitions, no goeformal code), the
+assertions (they pass where the claim holds, fail with a counterexample where it does
+not), and the public strategies (they draw what they promise)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from goeformal.chains import MarkovSource, is_irreducible, period, stationary_distribution
+from goeformal.countermeasures import ADE, BobController, make_eve_tracker
+from goeformal.eavesdropping import EveModel, leakage_from_beliefs, smooth, track
+from goeformal.errors import InvalidArgument
+from goeformal.game import TimingGame, evaluate_history_dependent, solve_equilibrium
+from goeformal.scheduling import TimingPolicy
+from goeformal.testing import (
+    ExactLeakage,
+    assert_gap_nonnegative,
+    assert_leak_free,
+    assert_leakage_at_most,
+    assert_posteriors_exact,
+    exact_leakage,
+)
+from goeformal.testing import strategies as gs
+from goeformal.testing.oracles import exact_posteriors, path_leakage_distribution
+
+SMALL = settings(max_examples=40, derandomize=True, database=None, deadline=None)
+ATOL = 1e-9
+
+
+def _compare(dist: ExactLeakage, ref: dict, *, naive: bool = False) -> None:
+    """``dist`` equals the path enumeration ``ref`` pattern by pattern (values only where
+    the believed model can produce the pattern; ``η_E`` within the tie bounds)."""
+    got = dict(zip(dist.patterns, zip(dist.probs, dist.values, strict=True), strict=True))
+    assert set(got) == set(ref), (sorted(got), sorted(ref))
+    for o, r in ref.items():
+        p, v = got[o]
+        assert abs(p - r.prob) <= ATOL, (o, p, r.prob)
+        if r.value is not None:
+            assert abs(v - r.value) <= ATOL * max(1.0, abs(r.value)) * 1e3, (o, v, r.value)
+        elif not naive:
+            raise AssertionError(f"aware Eve: pattern {o} without a value in the oracle")
+    assert abs(float(dist.probs.sum()) - 1.0) <= ATOL
+    if dist.n < dist.D:
+        assert dist.eve_accuracy is None
+        return
+    if not naive or all(r.value is not None for r in ref.values()):
+        lo = sum(r.correct[0] for r in ref.values())
+        hi = sum(r.correct[1] for r in ref.values())
+        assert lo - ATOL <= dist.eve_accuracy <= hi + ATOL, (dist.eve_accuracy, lo, hi)
+
+
+SOURCES = gs.markov_sources(n_states=(2, 3))
+CASES = st.tuples(
+    SOURCES.flatmap(lambda s: st.tuples(st.just(s), gs.timing_policies(s.n_states))),
+    st.integers(0, 5),
+    st.integers(0, 3),
+)
+
+
+@SMALL
+@given(CASES)
+def test_policy_matches_path_enumeration(args):
+    """A stationary σ, Eve aware: every pattern, its probability, its leakage, η_E."""
+    (src, pol), n, D = args
+    sig = pol.sigma.tolist()
+    ref = path_leakage_distribution(src.P, src.mu0, lambda t, s: sig[s[-1]], n, D)
+    _compare(exact_leakage(src, pol, n, D), ref)
+
+
+def _history_chooser(t_max: int):
+    """History-dependent: the interval depends on the number of pulls, the last two
+    received states and the time of the last pull."""
+
+    def chooser(times, states):
+        prev = states[-2] if len(states) > 1 else 0
+        return 1 + (len(times) + 2 * states[-1] + prev + times[-1] // 3) % t_max
+
+    return chooser
+
+
+@SMALL
+@given(SOURCES, st.integers(1, 3), st.integers(0, 5), st.integers(0, 3))
+def test_chooser_matches_path_enumeration(src, t_max, n, D):
+    chooser = _history_chooser(t_max)
+    ref = path_leakage_distribution(src.P, src.mu0, chooser, n, D)
+    _compare(exact_leakage(src, chooser, n, D, t_max=t_max), ref)
+
+
+@SMALL
+@given(
+    SOURCES.flatmap(lambda s: st.tuples(
+        st.just(s), gs.timing_policies(s.n_states, 3), gs.timing_policies(s.n_states, 3)
+    )),
+    st.integers(0, 5),
+    st.integers(0, 2),
+    st.booleans(),
+)
+def test_naive_eve_matches_path_enumeration(args, n, D, history):
+    """Eve believes σ' while Bob plays σ (or a history-dependent chooser)."""
+    src, pol, believed = args
+    sig = pol.sigma.tolist()
+    bob = _history_chooser(3) if history else pol
+    chooser = bob if history else (lambda t, s: sig[s[-1]])
+    ref = path_leakage_distribution(src.P, src.mu0, chooser, n, D, believed=believed.sigma)
+    dist = exact_leakage(src, bob, n, D, eve="naive", believed=believed,
+                         t_max=3 if history else None)
+    assert dist.eve == "naive"
+    _compare(dist, ref, naive=True)
+
+
+def test_naive_eve_on_patterns_she_thinks_impossible():
+    """Where the believed σ cannot produce Bob's pattern, Eve's beliefs fall back on the
+    blind update (her tracker's on_impossible="blind"), and the leakage is still that of
+    her beliefs: recomputed here with the tracker on each pattern."""
+    src = MarkovSource([[0.2, 0.8], [0.7, 0.3]])
+    seen = EveModel(src, TimingPolicy([1, 1], 2))
+    dist = exact_leakage(src, TimingPolicy([2, 1], 2), 4, 1, eve="naive",
+                         believed=TimingPolicy([1, 1], 2))
+    assert len(dist.patterns) > 1
+    for o, v in zip(dist.patterns, dist.values, strict=True):
+        y = np.zeros(5, dtype=bool)
+        y[list(o)] = True
+        from goeformal.eavesdropping import EveTracker
+
+        tr = EveTracker(seen, 1, on_impossible="blind")
+        for _ in track(tr, y):
+            pass
+        assert abs(v - leakage_from_beliefs(tr.beliefs(), src.stationary_entropy)) <= 1e-12
+
+
+@pytest.mark.parametrize("eve", ["aware", "naive"])
+def test_ade_matches_its_tracker_and_the_path_enumeration(eve):
+    """ADE: the pattern probabilities equal the path enumeration driven by ADE's own
+    decisions (BobController along each state path, not the history enumeration), and
+    the aware Eve's leakage on each pattern equals the ADE-aware tracker's."""
+    src = MarkovSource([[0.9, 0.1], [0.5, 0.5]])
+    ade = ADE(TimingPolicy([4, 1], 4), period=2, l_min=0.4, l_max=0.6, D=1, eve=eve)
+    n = 6
+    dist = exact_leakage(src, ade, n)
+    assert dist.D == ade.D and dist.eve == "aware"
+
+    def replay(times, states):  # ADE's interval after the last pull, by its controller
+        path = np.zeros(times[-1] + 1, dtype=np.int64)
+        path[list(times)] = states
+        bob = BobController(src, ade)
+        for _ in track(bob.tracker, bob.pulls(path)):
+            pass
+        return bob.decisions[-1][2]
+
+    ref = path_leakage_distribution(src.P, src.mu0, replay, n, ade.D)
+    got = dict(zip(dist.patterns, dist.probs, strict=True))
+    assert set(got) == set(ref)
+    for o, r in ref.items():
+        assert abs(got[o] - r.prob) <= ATOL
+    if eve == "aware":
+        for o, v in zip(dist.patterns, dist.values, strict=True):
+            y = np.zeros(n + 1, dtype=bool)
+            y[list(o)] = True
+            tr = make_eve_tracker(src, ade)
+            for _ in track(tr, y):
+                pass
+            assert abs(v - tr.leakage()) <= 1e-9, (o, v, tr.leakage())
+
+
+def test_refusals():
+    src = MarkovSource([[0.9, 0.1], [0.5, 0.5]])
+    pol = TimingPolicy([1, 2], 2)
+    ade = ADE(pol, period=2, D=1)
+    with pytest.raises(InvalidArgument, match="D"):
+        exact_leakage(src, pol, 3)
+    with pytest.raises(InvalidArgument, match="t_max"):
+        exact_leakage(src, lambda t, s: 1, 3, 0)
+    with pytest.raises(InvalidArgument, match="t_max"):
+        exact_leakage(src, pol, 3, 0, t_max=3)
+    with pytest.raises(InvalidArgument, match="D"):
+        exact_leakage(src, ade, 3, 2)
+    with pytest.raises(InvalidArgument, match="believed"):
+        exact_leakage(src, lambda t, s: 1, 3, 0, t_max=1, eve="naive")
+    with pytest.raises(InvalidArgument, match="believed"):
+        exact_leakage(src, pol, 3, 0, believed=pol)
+    with pytest.raises(InvalidArgument, match="eve"):
+        exact_leakage(src, pol, 3, 0, eve="omniscient")
+    with pytest.raises(InvalidArgument, match="chooser"):
+        exact_leakage(src, lambda t, s: 5, 3, 0, t_max=2)
+    with pytest.raises(InvalidArgument, match="bob"):
+        exact_leakage(src, "sigma", 3, 0)
+    assert exact_leakage(src, ade, 3, 1).D == 1  # the ADE's own D may be repeated
+
+
+# --------------------------------------------------------------------------- assertions
+
+
+def test_leak_free_holds_for_pp_and_fails_for_a_revealing_sigma():
+    src = MarkovSource([[0.5, 0.5], [1.0, 0.0]])  # μ0 = μ = (2/3, 1/3)
+    dist = assert_leak_free(src, TimingPolicy.periodic(2, 2, 3), 6, 2)
+    assert np.abs(dist.values).max() <= 1e-12
+    with pytest.raises(AssertionError) as err:
+        assert_leak_free(src, TimingPolicy([1, 2], 3), 6, 0)
+    msg = str(err.value)
+    for part in ("P  = [[0.5, 0.5], [1.0, 0.0]]", "μ0 = [", "sigma=[1, 2]", "pull pattern",
+                 "L_E(n=6; D=0) = 1.0"):
+        assert part in msg, (part, msg)
+
+
+def test_leakage_at_most_is_tight():
+    src = MarkovSource([[0.1, 0.9], [0.9, 0.1]])
+    pol = TimingPolicy([1, 2], 2)
+    ref = path_leakage_distribution(src.P, src.mu0, lambda t, s: (1, 2)[s[-1]], 3, 1)
+    worst = max(r.value for r in ref.values())
+    assert_leakage_at_most(src, pol, worst, 3, 1)
+    with pytest.raises(AssertionError, match="above the bound"):
+        assert_leakage_at_most(src, pol, worst - 1e-3, 3, 1)
+
+
+@SMALL
+@given(gs.eve_models(gs.markov_sources(n_states=(2, 3))), st.data())
+def test_posteriors_exact_accepts_the_smoother(model, data):
+    assert_posteriors_exact(model, data.draw(gs.pull_patterns(model, 5)), smooth)
+
+
+def test_posteriors_exact_catches_a_wrong_smoother():
+    model = EveModel(MarkovSource([[0.1, 0.9], [0.9, 0.1]]), TimingPolicy([1, 2], 2))
+    y = np.array([1, 1, 0, 1], dtype=bool)
+
+    def off(m, pulls):
+        post = smooth(m, pulls).posteriors.copy()
+        post[2] = post[2][::-1]
+        return post
+
+    with pytest.raises(AssertionError, match="step m = 2"):
+        assert_posteriors_exact(model, y, off)
+    with pytest.raises(InvalidArgument, match="probability 0"):
+        assert_posteriors_exact(model, np.array([1, 0, 0, 0], dtype=bool), smooth)
+
+
+def test_gap_against_the_history_equilibrium():
+    src = MarkovSource([[0.9, 0.1], [0.2, 0.8]])
+    g = TimingGame(src, horizon=4, D=1, beta=0.5, epsilon=1.0, t_max=3)
+    value = solve_equilibrium(g, bob="history").value
+    mpi_like = TimingPolicy([3, 1], 3)
+    want = value - evaluate_history_dependent(
+        g, lambda t, s: (3, 1)[s[-1]]
+    ).guaranteed_payoff
+    gap = assert_gap_nonnegative(g, mpi_like)
+    assert abs(gap - want) <= 1e-9 and gap > 0.1
+    with pytest.raises(AssertionError, match="max_gap"):
+        assert_gap_nonnegative(g, mpi_like, max_gap=gap / 2)
+
+
+def test_negative_gap_is_reported(monkeypatch):
+    """A value below a strategy's guarantee (here a broken solver) is a counterexample."""
+    import goeformal.testing.assertions as ta
+
+    src = MarkovSource([[0.9, 0.1], [0.2, 0.8]])
+    g = TimingGame(src, horizon=3, D=0, beta=0.5, epsilon=1.0, t_max=2)
+    real = solve_equilibrium(g, bob="history")
+
+    class Low:
+        success, message, value = True, "", real.value - 1.0
+
+    monkeypatch.setattr(ta, "solve_equilibrium", lambda game, bob: Low())
+    with pytest.raises(AssertionError, match="negative gap"):
+        assert_gap_nonnegative(g, TimingPolicy([1, 1], 2))
+
+
+# --------------------------------------------------------------------------- strategies
+
+
+@SMALL
+@given(st.data(), st.sampled_from(gs.KINDS), st.sampled_from(["any", "stationary"]))
+def test_markov_sources_are_of_their_kind(data, kind, mu0):
+    src = data.draw(gs.markov_sources(n_states=(2, 4), kind=kind, mu0=mu0))
+    P = src.P
+    assert 2 <= src.n_states <= 4 and src.stationary_entropy > 1e-9
+    if kind == "ergodic":
+        assert is_irreducible(P) and period(P) == 1
+    elif kind == "periodic":
+        assert is_irreducible(P) and period(P) >= 2
+    elif kind == "reducible":
+        assert not is_irreducible(P)
+    elif kind == "near-deterministic":
+        assert (P.max(axis=1) > 0.9).all()
+    if mu0 == "stationary":
+        assert np.abs(src.mu0 @ P - src.mu0).max() <= 1e-12
+        if is_irreducible(P):
+            assert np.abs(src.mu0 - stationary_distribution(P)).max() <= 1e-9
+
+
+@SMALL
+@given(gs.eve_models(t_max=(1, 3)), st.data())
+def test_pull_patterns_have_positive_probability(model, data):
+    y = data.draw(gs.pull_patterns(model, 6))
+    assert y.shape == (7,) and y[0]
+    _, prob = exact_posteriors(model.source.P, model.source.mu0, model.policy.sigma, y)
+    assert prob > 0
+
+
+@SMALL
+@given(gs.timing_games(horizon=(1, 3)))
+def test_timing_games_are_small(game):
+    assert 1 <= game.horizon <= 3 and game.n_states <= 3 and game.n_policies <= 9
+
+
+def test_strategies_refuse_bad_ranges():
+    with pytest.raises(InvalidArgument, match="n_states"):
+        gs.markov_sources(n_states=1)
+    with pytest.raises(InvalidArgument, match="kind"):
+        gs.markov_sources(kind="chaotic")
+    with pytest.raises(InvalidArgument, match="mu0"):
+        gs.markov_sources(mu0="uniform")
