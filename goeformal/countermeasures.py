@@ -51,6 +51,7 @@ from goeformal.eavesdropping import (
     EveModel,
     EveTracker,
     Smoother,
+    step_values,
     track,
 )
 from goeformal.errors import InvalidArgument
@@ -125,29 +126,76 @@ def predict_leakage(
     return _predictions(tracker, (tau,), tau_table, rule)[tau]
 
 
+#: Eve's ``(L_E(n; D), guess)`` at the steps of a hypothetical interval, by step.
+Forecast = dict[int, tuple[float, int]]
+
+
 def _predictions(
-    tracker: EveTracker, taus: Sequence[int], tau_table: NDArray[np.int64] | None, rule: str
+    tracker: EveTracker,
+    taus: Sequence[int],
+    tau_table: NDArray[np.int64] | None,
+    rule: str,
+    forecasts: dict[int, Forecast] | None = None,
 ) -> dict[int, float]:
     """:func:`predict_leakage` for several ``taus`` in one pass: the candidates share their
     silent steps, so one copy of the tracker walks the silence and each candidate's pull is
     observed on a copy of it (the same operations, hence the same numbers, as one walk per
-    candidate)."""
+    candidate). Given a dict ``forecasts``, also fill ``forecasts[τ]`` with Eve's
+    ``(leakage, guess)`` at every step of each candidate interval."""
     wanted = sorted({int(t) for t in taus})
     silent = tracker.clone(tau_table=tau_table, on_impossible="blind")
+    if silent._batchable():
+        return _predictions_batched(silent, wanted, rule, forecasts)
     out: dict[int, float] = {}
+    walked: Forecast = {}  # the silent steps, when forecasts are wanted
     worst = -np.inf  # largest leakage over the silent steps so far (rule "interval")
     for k in range(1, wanted[-1] + 1):
         if k == wanted[0]:
             wanted.pop(0)
             at_pull = silent.clone()
             at_pull.observe(True)
-            value = at_pull.leakage()
+            value, guess = step_values(at_pull)
             out[k] = float(value if rule == "pull" else max(worst, value))
+            if forecasts is not None:
+                forecasts[k] = {**walked, at_pull.n: (value, guess)}
             if not wanted:
                 break
         silent.observe(False)
-        if rule == "interval":
-            worst = max(worst, silent.leakage())
+        if rule == "interval" or forecasts is not None:
+            walked[silent.n] = step_values(silent)
+            worst = max(worst, walked[silent.n][0])
+    return out
+
+
+def _predictions_batched(
+    silent: EveTracker, wanted: list[int], rule: str, forecasts: dict[int, Forecast] | None
+) -> dict[int, float]:
+    """:func:`_predictions` on a one-mode tracker: walk the silence (cloning at each shorter
+    candidate's pull), end the longest candidate with its pull, then read every step of
+    that walk out at once (:meth:`~goeformal.eavesdropping.EveTracker.window_readouts`,
+    the same numbers as the step-by-step readout)."""
+    n0, last = silent.n, wanted[-1]
+    eps = list(silent._epochs)
+    pulls: dict[int, EveTracker] = {}
+    for k in range(1, last + 1):
+        if k < last and k in wanted:
+            pulls[k] = silent.clone()
+            pulls[k].observe(True)
+        silent.observe(k == last)
+    eps.append(silent._epochs[-1])
+    leak, guess = silent.window_readouts(eps, np.arange(n0 + 1, n0 + last + 1))
+    steps = {n0 + j + 1: (float(leak[j]), int(guess[j])) for j in range(last)}
+    out: dict[int, float] = {}
+    for k in wanted:
+        if k == last:
+            value, g = steps[n0 + k]
+        else:
+            v, gg = pulls[k].window_readouts(list(pulls[k]._epochs), np.array([n0 + k]))
+            value, g = float(v[0]), int(gg[0])
+        worst = max((steps[n0 + j][0] for j in range(1, k)), default=-np.inf)
+        out[k] = float(value if rule == "pull" else max(worst, value))
+        if forecasts is not None:
+            forecasts[k] = {**{n0 + j: steps[n0 + j] for j in range(1, k)}, n0 + k: (value, g)}
     return out
 
 
@@ -246,6 +294,23 @@ class ADE:
                 out[xi, s] = _ade_rule(xi, l_sem[int(sig[s])], l_per, self.l_min, self.l_max)
         return out
 
+    def decide(self, tracker: EveTracker, mode: int, s: int) -> tuple[int, Forecast]:
+        """Alg. 1 for the naive Eve at one pull: the new mode after receiving ``s`` in
+        ``mode``, computing only the prediction the rule reads (``L_sem`` of ``σ(s)`` in mode
+        0, ``L_per`` in mode 1), so ``mode_map(tracker)[mode, s]``. Also returns Eve's
+        ``(leakage, guess)`` at the steps of the interval it then chooses, when that interval
+        was the one predicted (the naive Eve reads both candidates through ``σ``, which is
+        the real tracker's model: the forecast is the real future of that tracker)."""
+        if self.eve != "naive":
+            raise InvalidArgument("eve", "decide is the naive Eve's rule; the aware Eve's "
+                                  "tracker computes ADE's mode map itself")
+        tau = int(self.policy.sigma[s]) if mode == GOAL else self.period
+        forecasts: dict[int, Forecast] = {}
+        value = _predictions(tracker, [tau], None, self.prediction, forecasts)[tau]
+        new = _ade_rule(mode, value, value, self.l_min, self.l_max)
+        chosen = int(self.policy.sigma[s]) if new == GOAL else self.period
+        return new, forecasts.get(chosen, {})
+
     def eve_model(self, source: MarkovSource) -> EveModel:
         return EveModel(source, self.policy)
 
@@ -332,6 +397,10 @@ class BobController:
         )
         self.mode = GOAL
         self.decisions: list[tuple[int, int, int]] = []
+        #: Eve's ``(leakage, guess)`` at coming steps, already computed by ADE's prediction
+        #: of the interval it chose (naive Eve): pass it as ``known`` to
+        #: :func:`~goeformal.eavesdropping.leakage_steps` to skip recomputing them.
+        self.forecast: Forecast = {}
         self._tables = bob.tables() if isinstance(bob, ADE) else sig[None, :]
 
     @property
@@ -350,8 +419,11 @@ class BobController:
                     f"ADE's tracker is at step {tr.n} (last pull {tr.last_pull}), not at the "
                     f"pull of step {n}: drive it with goeformal.eavesdropping.track"
                 )
-            mm = bob.mode_map(tr) if bob.eve == "naive" else tr.last_mode_map
-            self.mode = int(mm[self.mode, s])
+            if bob.eve == "naive":
+                self.mode, ahead = bob.decide(tr, self.mode, s)
+                self.forecast.update(ahead)
+            else:
+                self.mode = int(tr.last_mode_map[self.mode, s])
         tau = int(self._tables[self.mode, s])
         self.decisions.append((n, self.mode, tau))
         return tau

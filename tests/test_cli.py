@@ -162,7 +162,8 @@ def test_figure_bad_arguments(capsys, tmp_path, args, prefix):
         (("game", "--l-min", "0.9"), "error: --l-min: l_min must be <= l_max"),
         (("reproduce", "--jobs", "0"), "error: --jobs: jobs must be >= 1"),
         # the message's own "scheduler: " is not repeated after the option
-        (("reproduce", "--backend", "dask"), "error: --scheduler: backend='dask' needs"),
+        (("reproduce", "--scheduler", "tcp://127.0.0.1:1"),
+         "error: --scheduler: an address ('tcp://127.0.0.1:1') is for backend='dask'"),
     ],
     ids=lambda v: " ".join(v) if isinstance(v, tuple) else None,
 )

@@ -277,3 +277,31 @@ def test_ade_decisions_follow_algorithm_1_on_enumerated_predictions(seed, rule):
             checked += 1
         mode = new_mode
     assert checked >= 2
+
+
+@pytest.mark.parametrize("rule", ["interval", "pull"])
+def test_batched_predictions_equal_the_step_by_step_walk(rule, monkeypatch):
+    """ADE's one-mode predictions are read out in one batch; forcing the step-by-step walk
+    (the tracker declared not batchable) must give the very same floats and forecasts, on
+    histories where the naive Eve goes blind (intervals σ cannot produce) and where not."""
+    from goeformal.countermeasures import _predictions
+
+    checked = blind = 0
+    for seed in range(12):
+        src, pol = _tiny(seed, S=4, T=4)
+        rng = np.random.default_rng([11, seed])
+        tr = EveTracker(EveModel(src, pol), int(rng.integers(0, 5)), on_impossible="blind")
+        for _ in range(12):  # a random public history, possible or not under σ
+            tr.observe(bool(rng.random() < 0.4) or tr.n + 1 - tr.last_pull >= pol.t_max)
+            if tr.last_pull != tr.n:
+                continue
+            taus = sorted({int(v) for v in rng.integers(1, pol.t_max + 1, size=3)})
+            fast_f, slow_f = {}, {}
+            fast = _predictions(tr, taus, None, rule, fast_f)
+            with monkeypatch.context() as m:
+                m.setattr(EveTracker, "_batchable", lambda self: False)
+                slow = _predictions(tr, taus, None, rule, slow_f)
+            assert fast == slow and fast_f == slow_f
+            checked += 1
+        blind += bool(tr.blind_steps)
+    assert checked >= 30 and blind >= 3

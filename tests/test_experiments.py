@@ -186,11 +186,17 @@ def test_sweep_is_identical_on_dask_local_cluster():
     assert one == dask
 
 
+@pytest.mark.slow
+def test_dask_without_a_scheduler_starts_a_local_cluster():
+    pytest.importorskip("distributed")
+    assert run_episodes(CONFIGS, 2, seed=4, backend="dask") == run_episodes(CONFIGS, 2, seed=4)
+
+
 def test_bad_sweep_arguments_name_the_argument():
     with pytest.raises(ValueError, match="backend"):
         run_episodes(CONFIGS[:1], 1, 0, backend="slurm")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="scheduler"):
-        run_episodes(CONFIGS[:1], 1, 0, backend="dask")
+        run_episodes(CONFIGS[:1], 1, 0, scheduler="tcp://127.0.0.1:1")  # local backend
     with pytest.raises(ValueError, match="n_episodes"):
         run_episodes(CONFIGS[:1], 0, 0)
     src, bob = bob_for(CONFIGS[2])
@@ -319,3 +325,31 @@ def test_grid_table_has_every_point_and_metric():
     for r in rows:
         for k in ("mean_leakage", "mean_reward", "bob_accuracy", "eve_accuracy"):
             assert np.isfinite(r[k])
+
+
+def test_batched_readout_equals_the_step_by_step_loop():
+    """A fixed policy's trace is read out in chunks (readouts / window_readouts); it must
+    give the very floats and guesses of the one per-step loop (leakage_steps), whatever the
+    chunk size, on random chains, policies and delays."""
+    import goeformal.eavesdropping.leakage as lk
+    from goeformal.chains import MarkovSource, random_ergodic, sample_path
+    from goeformal.eavesdropping import EveModel, EveTracker, leakage_steps, readouts
+    from goeformal.scheduling import TimingPolicy, pull_pattern
+
+    for seed in range(40):
+        rng = np.random.default_rng([3, seed])
+        S, T = int(rng.integers(2, 6)), int(rng.integers(1, 5))
+        src = MarkovSource(random_ergodic(S, rng, density=float(rng.uniform(0.4, 1.0))),
+                           rng.dirichlet(np.ones(S)))
+        pol = TimingPolicy(rng.integers(1, T + 1, size=S), T)
+        D, N = int(rng.integers(0, 7)), int(rng.integers(1, 120))
+        y = pull_pattern(sample_path(src, N, rng), pol)
+        want = list(leakage_steps(EveTracker(EveModel(src, pol), D), y))
+        chunk = lk.READOUT_CHUNK
+        try:
+            lk.READOUT_CHUNK = int(rng.integers(1, 40))
+            leak, guess = readouts(EveTracker(EveModel(src, pol), D), y)
+        finally:
+            lk.READOUT_CHUNK = chunk
+        assert leak.tolist() == [v for v, _ in want]
+        assert guess.tolist() == [g for _, g in want]

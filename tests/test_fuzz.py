@@ -798,7 +798,7 @@ def test_experiments_mismatches():
     rejects(lambda: ex.simulate(SRC2, POL2, 5, RNG, beta=1.0, D=1, states=[0, 1]), "states")
     rejects(lambda: ex.simulate(SRC2, POL2, 5, RNG, beta=1.0, D=1, smoother="x"), "smoother")
     cfg = ex.Config(ex.Setting(n_states=4), policy="mpi", n_steps=10)
-    rejects(lambda: ex.run_episodes([cfg], 1, 0, backend="dask"), "scheduler")
+    rejects(lambda: ex.run_episodes([cfg], 1, 0, scheduler="tcp://127.0.0.1:1"), "scheduler")
     # a replayed path impossible under P: Eve's observation is impossible, not NaN
     flip = MarkovSource([[0.0, 1.0], [1.0, 0.0]], [1.0, 0.0])
     rejects(lambda: ex.simulate(flip, POL2, 3, RNG, beta=1.0, D=1, states=[0, 0, 0]), "pulls",

@@ -221,7 +221,7 @@ CLI_CASES: tuple[tuple[tuple[str, ...], str | None], ...] = (
     (("game", "--states", "2", "--tmax", "2", "--horizon", "16", "--bob", "history"), None),
     (("game", "--states", "2", "--bob", "history", "--payoff", "entropy"), "--bob"),
     (("figure", "8"), "WHICH"),
-    (("figure", "7", "--backend", "dask"), "--scheduler"),
+    (("figure", "7", "--scheduler", "tcp://127.0.0.1:1"), "--scheduler"),
     (("reproduce", "--jobs", "0"), "--jobs"),
     (("reproduce", "--chain", "c.json"), "--chain"),
     (("leakage", "--states", "4", "--smoother", "viterbi"), None),

@@ -6,7 +6,8 @@ All three run through the one tracker loop, :func:`goeformal.eavesdropping.track
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+import math
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from goeformal._results import Result
 from goeformal._validation import check_choice, check_int
+from goeformal.chains import entropy_rows_bits
 from goeformal.eavesdropping.model import (
     SMOOTHERS,
     EveModel,
@@ -35,21 +37,89 @@ __all__ = [
     "leakage_distribution",
     "leakage_steps",
     "leakage_trace",
+    "readouts",
     "smooth",
+    "step_values",
 ]
 
 
-def leakage_steps(tracker: EveTracker, pulls: Iterable[object]) -> Iterator[tuple[float, int]]:
+def step_values(tracker: EveTracker) -> tuple[float, int]:
+    """``(L_E(n; D), guess)`` at the tracker's current step ``n``: the leakage and Eve's MAP
+    guess of ``s(n - D)`` (``-1`` while ``n < D``). The one per-step readout."""
+    bel = tracker.beliefs()
+    D = tracker.D
+    guess = int(np.argmax(bel[D])) if tracker.n >= D else -1
+    # The tracker's rows are probability vectors by construction: skip their validation
+    # (the same formula as leakage_from_beliefs), and let it explain a non-finite value.
+    H = tracker.model.mu_entropy
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        value = float(np.max(1.0 - entropy_rows_bits(bel) / H))
+    if not math.isfinite(value) or not 0 < H < math.inf:
+        value = leakage_from_beliefs(bel, H)
+    return value, guess
+
+
+def leakage_steps(
+    tracker: EveTracker,
+    pulls: Iterable[object],
+    known: dict[int, tuple[float, int]] | None = None,
+) -> Iterator[tuple[float, int]]:
     """``(L_E(n; D), guess)`` for ``n = 0, 1, ...`` along ``pulls``, from ``tracker``.
 
     ``guess`` is Eve's MAP guess of ``s(n - D)`` from ``y(0..n)`` (``-1`` while ``n < D``).
     Shared by :func:`iter_leakage`, :func:`leakage_trace` and the episode simulator.
+    ``known`` maps steps to values already computed for this very history (ADE's
+    predictions of the interval it then chose, on the same model); an entry is used, and
+    removed, at its step instead of recomputing it. The consumer may fill it as it goes.
     """
-    H = tracker.model.mu_entropy
-    D = tracker.D
     for tr in track(tracker, pulls):
-        bel = tr.beliefs()
-        yield leakage_from_beliefs(bel, H), (int(np.argmax(bel[D])) if tr.n >= D else -1)
+        hit = None if known is None else known.pop(tr.n, None)
+        yield hit if hit is not None else step_values(tr)
+
+
+#: Steps :func:`readouts` computes at once (bounds its memory: ``6·D·|S|`` floats a step).
+READOUT_CHUNK = 2048
+
+
+def readouts(
+    tracker: EveTracker,
+    pulls: NDArray[np.bool_],
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """``(L_E(n; D), guess)`` at every step ``n`` of a whole pull pattern (``pulls[0]``
+    the step-0 pull a fresh ``tracker`` starts with): the arrays of :func:`leakage_steps`.
+
+    A fixed policy's tracker (one mode, exact smoother, impossible patterns refused) is
+    observed step by step and read out :data:`READOUT_CHUNK` steps at a time by
+    :meth:`EveTracker.window_readouts`, the vectorised form of the per-step readout with
+    the same numbers; any other tracker runs :func:`leakage_steps`. ``progress(done, n)``
+    after each chunk."""
+    y = _as_pulls(pulls)
+    N = y.size
+    if tracker.n != 0:
+        raise InvalidArgument("tracker", "tracker must be fresh (at step 0)")
+    leak = np.empty(N)
+    guess = np.full(N, -1, dtype=np.int64)
+    if not (tracker._batchable() and tracker.on_impossible == "raise"):
+        for n, (value, g) in enumerate(leakage_steps(tracker, y)):
+            leak[n], guess[n] = value, g
+            if progress is not None and (n + 1) % READOUT_CHUNK == 0:
+                progress(n + 1, N)
+        if progress is not None:
+            progress(N, N)
+        return leak, guess
+    for a in range(0, N, READOUT_CHUNK):
+        b = min(N, a + READOUT_CHUNK)
+        eps = list(tracker._epochs)  # they cover [a - 1 - D, a - 1] (or step 0)
+        for n in range(max(a, 1), b):
+            tracker.observe(bool(y[n]))
+            if tracker._epochs[-1] is not eps[-1]:
+                eps.append(tracker._epochs[-1])
+        leak[a:b], guess[a:b] = tracker.window_readouts(eps, np.arange(a, b))
+        if progress is not None:
+            progress(b, N)
+    return leak, guess
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,13 +181,9 @@ def leakage_trace(
     """
     y = _as_pulls(pulls)
     tracker = EveTracker(model, D, smoother=smoother, on_impossible=on_impossible)
-    N = y.size
-    L = np.empty(N)
-    guess = np.full(N, -1, dtype=np.int64)
-    for n, (leak, g) in enumerate(leakage_steps(tracker, y)):
-        L[n] = leak
-        if g >= 0:
-            guess[n - tracker.D] = g
+    L, g = readouts(tracker, y)
+    guess = np.full(y.size, -1, dtype=np.int64)
+    guess[: max(y.size - tracker.D, 0)] = g[tracker.D :]
     return LeakageTrace(
         L, guess, tracker.loglik, tuple(tracker.blind_steps), tracker.D, smoother
     )

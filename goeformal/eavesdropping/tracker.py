@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from goeformal._validation import as_int_array, check_choice, check_int, check_type
+from goeformal.chains import entropy_rows_bits
 from goeformal.eavesdropping.model import (
     ON_IMPOSSIBLE,
     SMOOTHERS,
@@ -52,6 +53,18 @@ class _Epoch:
     mode_map: NDArray[np.int64]  # (M_prev, S) -> mode of this epoch
     blind: bool = False  # timing of the interval after this pull is ignored
     tau_next: int | None = None
+    #: Closed epochs (``tau_next`` set) are immutable: what every later step's smoothing
+    #: reads from them is computed once (:meth:`EveTracker._closed`), one mode only.
+    closed: _Closed | None = None
+    blind_at: int | None = None  # the step at which ``blind`` was set
+
+
+@dataclass(frozen=True)
+class _Closed:
+    e: NDArray[np.float64]  # (M, S) emission of the interval after the pull
+    left: NDArray[np.float64]  # (τ, S): (f ⊙ e) P^ℓ for ℓ = 0..τ-1
+    right: NDArray[np.float64]  # (τ, S, S): P^(τ-ℓ) for ℓ = 0..τ-1
+    ells: NDArray[np.int64]  # 0..τ-1
 
 
 class EveTracker:
@@ -158,7 +171,9 @@ class EveTracker:
             new.on_impossible = on_impossible
         new.blind_steps = list(self.blind_steps)
         new._epochs = deque(
-            _Epoch(e.t, e.f, e.tau_table, e.mode_map, e.blind, e.tau_next) for e in self._epochs
+            _Epoch(e.t, e.f, e.tau_table, e.mode_map, e.blind, e.tau_next, e.closed,
+                   e.blind_at)
+            for e in self._epochs
         )
         if tau_table is not None:
             shape = new._epochs[-1].f.shape
@@ -215,7 +230,7 @@ class EveTracker:
         if not pull:
             if not last.blind and not (last.f[last.tau_table > u] > 0).any():
                 self._impossible(f"no pull for {u} steps after step {last.t}")
-                last.blind = True
+                last.blind, last.blind_at = True, self.n
             self._prune()
             return
         if u > self.model.t_max:
@@ -226,7 +241,7 @@ class EveTracker:
         e = last.f * (last.tau_table == u)
         if not last.blind and not (e > 0).any():
             self._impossible(f"interval {u} after step {last.t} has probability 0")
-            last.blind = True
+            last.blind, last.blind_at = True, self.n
         if last.blind:
             e = last.f
         z = float(e.sum())
@@ -263,6 +278,16 @@ class EveTracker:
             return (ep.tau_table == ep.tau_next).astype(float)
         return (ep.tau_table > u).astype(float)
 
+    def _closed(self, ep: _Epoch) -> _Closed:
+        """The cached parts of a closed epoch's smoothing (one mode): the same products as
+        the general loop, computed for every ``ℓ`` once instead of at every step."""
+        if ep.closed is None:
+            tau = int(ep.tau_next)  # type: ignore[arg-type]
+            e = self._mask(ep, None)
+            ells = np.arange(tau)
+            ep.closed = _Closed(e, (ep.f * e)[0] @ self._P[ells], self._P[tau - ells], ells)
+        return ep.closed
+
     def beliefs(self) -> NDArray[np.float64]:
         """``φ_E(n; d)`` for ``d = 0..min(D, n)``, shape ``(min(D, n) + 1, |S|)``."""
         n, D = self.n, min(self.D, self.n)
@@ -282,28 +307,119 @@ class EveTracker:
         m0 = max(last.t, lo)
         ells = np.arange(m0 - last.t, u + 1)
         rows = g @ self._last_powers(ells)  # (len, S)
-        out[n - (last.t + ells)] = rows / rows.sum(axis=1, keepdims=True)
+        out[n - (last.t + ells)] = rows  # every row is normalised once, at the end
         b = mask  # backward message at epoch K, (M, S)
         for k in range(K - 1, -1, -1):
             ep, nxt = eps[k], eps[k + 1]
             tau = int(ep.tau_next)  # type: ignore[arg-type]
+            if M == 1:
+                c = self._closed(ep)
+                e = c.e
+                m0 = max(ep.t, lo)
+                if m0 < nxt.t:
+                    i = m0 - ep.t
+                    rows = c.left[i:] * (c.right[i:] @ b[0])  # (L, S)
+                    out[n - (ep.t + c.ells[i:])] = rows
+                b = e * (b @ P[tau].T)
+                b /= b.max()
+                continue
             e = self._mask(ep, None)
-            # b̃[ξ, s''] = b_{k+1}[mode_{k+1}(ξ, s''), s''] (b itself with one mode)
-            btil = b if M == 1 else np.take_along_axis(b, nxt.mode_map, axis=0)
+            # b̃[ξ, s''] = b_{k+1}[mode_{k+1}(ξ, s''), s'']
+            btil = np.take_along_axis(b, nxt.mode_map, axis=0)
             m0 = max(ep.t, lo)
             if m0 < nxt.t:
                 ells = np.arange(m0 - ep.t, tau)
                 fe = ep.f * e  # (M, S)
-                if M == 1:
-                    rows = (fe[0] @ P[ells]) * (P[tau - ells] @ btil[0])  # (L, S)
-                else:
-                    left = np.einsum("ms,lsx->mlx", fe, P[ells])  # (M, L, S)
-                    right = np.einsum("lxy,my->mlx", P[tau - ells], btil)  # (M, L, S)
-                    rows = (left * right).sum(axis=0)
-                out[n - (ep.t + ells)] = rows / rows.sum(axis=1, keepdims=True)
+                left = np.einsum("ms,lsx->mlx", fe, P[ells])  # (M, L, S)
+                right = np.einsum("lxy,my->mlx", P[tau - ells], btil)  # (M, L, S)
+                rows = (left * right).sum(axis=0)
+                out[n - (ep.t + ells)] = rows
             b = e * (btil @ P[tau].T)
             b /= b.max()
+        out /= out.sum(axis=1, keepdims=True)
         return out
+
+    def _batchable(self) -> bool:
+        """Whether :meth:`window_readouts` may compute many steps at once: one mode, the
+        exact smoother and no dynamics (a blind silence stays within ``t_max`` steps when
+        the steps read out lie within one interval of ``t_max`` after a pull, or when
+        impossible patterns are refused)."""
+        return self.n_modes == 1 and self.smoother == "exact" and self._dynamics is None
+
+    def window_readouts(
+        self, eps: list[_Epoch], steps: NDArray[np.int64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """``(L_E(n; D), guess)`` for every ``n`` of ``steps``, all steps observed already,
+        from ``eps``, the epochs (in order) that cover ``[steps[0] - D, steps[-1]]``.
+
+        The vectorised form of :meth:`beliefs` followed by the leakage and the MAP guess
+        of ``s(n - D)`` (``-1`` while ``n < D``), for trackers where :meth:`_batchable`
+        holds: the same products on the same operands, batched over the steps with
+        ``matmul`` (whose result for each matrix of a stack does not depend on the stack),
+        so the numbers are those of the step-by-step readout.
+        """
+        P, S, D = self._P, self._S, self.D
+        ts = np.array([e.t for e in eps])
+        sig = eps[0].tau_table[0]
+        N = steps.size
+        K = np.searchsorted(ts, steps, side="right") - 1  # epoch of each step
+        lo = np.maximum(steps - D, 0)
+        u = steps - ts[K]
+        if u.max() > self.model.t_max:  # a blind silence beyond the stored powers
+            raise RuntimeError("window_readouts: a silence longer than t_max; read it out "
+                               "step by step")
+        width = np.minimum(steps, D) + 1  # rows per step: d = 0..min(D, n)
+        out = np.ones((N, D + 1, S))
+        mask = (sig[None, :] > u[:, None]).astype(float)  # [σ > u], (N, S)
+        blind_at = np.array([np.inf if e.blind_at is None else e.blind_at for e in eps])
+        mask[steps >= blind_at[K]] = 1.0  # a blind silence: its timing is ignored
+        # epoch K(n): rows d for m = n - d >= t_K, φ ∝ (f_K ⊙ mask) P^(m - t_K)
+        fK = np.stack([e.f[0] for e in eps])[K]
+        g = fK * mask
+        d = np.arange(D + 1)
+        n_of, d_of = np.nonzero((d[None, :] < width[:, None])
+                                & (steps[:, None] - d[None, :] >= ts[K][:, None]))
+        ell = u[n_of] - d_of
+        out[n_of, d_of] = np.matmul(g[n_of][:, None, :], P[ell])[:, 0, :]
+        # earlier epochs, one backward depth j at a time, for the steps still in the window
+        closed = [self._closed(e) for e in eps[:-1]]  # all but the last are closed
+        if closed:
+            left_all = np.concatenate([c.left for c in closed])
+            offset = np.concatenate([[0], np.cumsum([c.ells.size for c in closed])])
+            e_all = np.stack([c.e[0] for c in closed])
+        b = mask
+        k = K.copy()
+        act = np.arange(N)
+        for _ in range(D + 1):
+            k = k - 1
+            keep = (k >= 0) & (ts[np.minimum(k + 1, ts.size - 1)] > lo[act])
+            act, k, b = act[keep], k[keep], b[keep]
+            if act.size == 0:
+                break
+            taus = np.array([eps[i].tau_next for i in k])
+            # rows of epoch k: m in [max(t_k, lo), t_{k+1}), ℓ = m - t_k
+            first = np.maximum(ts[k], lo[act]) - ts[k]
+            count = taus - first
+            rep = np.repeat(np.arange(act.size), count)
+            ell = first[rep] + (np.arange(rep.size) - np.repeat(np.cumsum(count) - count, count))
+            rows_right = np.matmul(P[taus[rep] - ell], b[rep][:, :, None])[:, :, 0]
+            left = left_all[offset[k[rep]] + ell]
+            n_idx = act[rep]
+            out[n_idx, steps[n_idx] - (ts[k[rep]] + ell)] = left * rows_right
+            e = e_all[k]
+            b = e * np.matmul(b[:, None, :], P[taus].transpose(0, 2, 1))[:, 0, :]
+            b /= b.max(axis=1, keepdims=True)
+        out /= out.sum(axis=2, keepdims=True)
+        h = entropy_rows_bits(out)  # (N, D + 1)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            value = 1.0 - h / self.model.mu_entropy
+        value[d[None, :] >= width[:, None]] = -np.inf
+        leak = value.max(axis=1)
+        bad = np.flatnonzero(~np.isfinite(leak))
+        if bad.size:  # explained by the scalar readout's own check (it raises)
+            leakage_from_beliefs(out[bad[0], : width[bad[0]]], self.model.mu_entropy)
+        guess = np.where(steps >= D, out[:, D].argmax(axis=1), -1)
+        return leak, guess
 
     def _beliefs_paper(
         self, eps: list[_Epoch], out: NDArray[np.float64], lo: int

@@ -7,6 +7,7 @@ on the backend or on the number of workers.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
@@ -42,13 +43,14 @@ from goeformal.countermeasures import (
     EveKind,
     Prediction,
 )
-from goeformal.eavesdropping import SMOOTHERS, Smoother, leakage_steps
+from goeformal.eavesdropping import SMOOTHERS, Smoother, leakage_steps, readouts
 from goeformal.errors import InvalidArgument
 from goeformal.scheduling import (
     DEFAULT_GAMMA,
     Baselines,
     SchedulingProblem,
     TimingPolicy,
+    pull_pattern,
     schedule_baselines,
 )
 
@@ -150,6 +152,7 @@ def simulate(
     smoother: Smoother | None = None,
     states: ArrayLike | None = None,
     progress: Callable[[int, int], None] | None = None,
+    traces: dict | None = None,
 ) -> EpisodeResult:
     """Simulate one episode of ``n_steps`` steps (step 0 is a pull of ``s(0) ~ mu0``).
 
@@ -161,6 +164,9 @@ def simulate(
     optionally her ``smoother``); ADE owns both, so pass neither. ``states`` replays a
     given state path instead of sampling one (``rng`` is then unused and may be ``None``).
     ``progress(done, n_steps)`` is called about every 1 % of the steps (long episodes).
+    ``traces``, a dict shared by the episodes of one configuration, keeps Eve's trace per
+    pull pattern of a fixed policy (it depends on the pattern only), so episodes with the
+    same pattern, e.g. every PP episode, compute it once.
 
     Examples
     --------
@@ -199,24 +205,48 @@ def simulate(
         )
     stride = max(1, n_steps // 100)
     D = tracker.D
-    leak = np.empty(n_steps)
-    guess = np.full(n_steps, -1, dtype=np.int64)
-    pulls = np.zeros(n_steps, dtype=bool)
-    for n, (value, g) in enumerate(leakage_steps(tracker, controller.pulls(x))):
-        leak[n] = value
-        pulls[n] = tracker.last_pull == n
-        if g >= 0:
-            guess[n - D] = g
-        if progress is not None and (n + 1) % stride == 0:
-            progress(n + 1, n_steps)
+    fixed = isinstance(bob, TimingPolicy)
+    # A fixed policy's pulls follow from the path alone, and Eve's trace from the pulls
+    # alone: episodes with the same pattern (every PP episode) share one trace.
+    y = pull_pattern(x, bob) if fixed else None  # type: ignore[arg-type]
+    key = None if y is None or traces is None else (id(tracker.model.source), D,
+                                                    tracker.smoother, y.tobytes())
+    hit = None if key is None else traces.get(key)  # type: ignore[union-attr]
+    if hit is not None:
+        leak, guess = hit
+        pulls = y
+        if progress is not None:
+            progress(n_steps, n_steps)
+    elif y is not None:
+        pulls = y
+        leak, g = readouts(tracker, y, progress=progress)
+        guess = np.full(n_steps, -1, dtype=np.int64)
+        guess[: max(n_steps - D, 0)] = g[D:]
+        if key is not None:
+            traces[key] = (leak, guess)  # type: ignore[index]
+    else:
+        leak = np.empty(n_steps)
+        guess = np.full(n_steps, -1, dtype=np.int64)
+        pulls = np.zeros(n_steps, dtype=bool)
+        readout = leakage_steps(tracker, controller.pulls(x), known=controller.forecast)
+        for n, (value, g) in enumerate(readout):
+            leak[n] = value
+            pulls[n] = tracker.last_pull == n
+            if g >= 0:
+                guess[n - D] = g
+            if progress is not None and (n + 1) % stride == 0:
+                progress(n + 1, n_steps)
     # Bob's estimate and reward follow from the pulls: the last received state, aged.
     steps = np.arange(n_steps)
     last = np.maximum.accumulate(np.where(pulls, steps, 0))
     t_max = (bob.policy if isinstance(bob, ADE) else bob).t_max
     est = np.where(pulls, x, source.map_estimate(t_max)[x[last], steps - last])
     rew = np.where(pulls, 1.0 - beta, (est == x).astype(float))
-    at, modes = np.array([(n, m) for n, m, _ in controller.decisions], dtype=np.int64).T
-    mode = modes[np.searchsorted(at, steps, side="right") - 1]
+    if fixed:
+        mode = np.zeros(n_steps, dtype=np.int64)
+    else:
+        at, modes = np.array([(n, m) for n, m, _ in controller.decisions], dtype=np.int64).T
+        mode = modes[np.searchsorted(at, steps, side="right") - 1]
     return EpisodeResult(x, est, pulls, rew, leak, guess, mode, D)
 
 
@@ -318,23 +348,37 @@ def bob_for(config: Config) -> tuple[MarkovSource, TimingPolicy | ADE]:
     )
 
 
-def simulate_config(config: Config, rng: np.random.Generator) -> EpisodeResult:
-    """One episode of a configuration (Eve's ``D`` and smoother from its setting)."""
+def simulate_config(
+    config: Config, rng: np.random.Generator, *, traces: dict | None = None
+) -> EpisodeResult:
+    """One episode of a configuration (Eve's ``D`` and smoother from its setting);
+    ``traces`` as in :func:`simulate`."""
     st = config.setting
     src, bob = bob_for(config)
     if isinstance(bob, ADE):
         return simulate(src, bob, config.n_steps, rng, beta=st.beta)
-    return simulate(src, bob, config.n_steps, rng, beta=st.beta, D=st.D, smoother=st.smoother)
+    return simulate(src, bob, config.n_steps, rng, beta=st.beta, D=st.D, smoother=st.smoother,
+                    traces=traces)
 
 
-def _episode_chunk(chunk: list[tuple[Config, int, int, int]]) -> list[dict[str, float]]:
-    return [_episode_task(t) for t in chunk]
+def _config_task(
+    args: tuple[Config, int, int, int], progress: Callable[[int], None] | None = None
+) -> list[dict[str, float]]:
+    """Every episode of one configuration: episode ``e`` draws from
+    ``default_rng([seed, c, e])``; the episodes share Eve's traces per pull pattern."""
+    config, seed, c, n_episodes = args
+    traces: dict = {}
+    out = []
+    for e in range(n_episodes):
+        res = simulate_config(config, np.random.default_rng([seed, c, e]), traces=traces)
+        out.append(res.summary(config.setting.l_max))
+        if progress is not None:
+            progress(1)
+    return out
 
 
-def _episode_task(args: tuple[Config, int, int, int]) -> dict[str, float]:
-    config, seed, c, e = args
-    res = simulate_config(config, np.random.default_rng([seed, c, e]))
-    return res.summary(config.setting.l_max)
+def _config_chunk(chunk: list[tuple[Config, int, int, int]]) -> list[list[dict[str, float]]]:
+    return [_config_task(t) for t in chunk]
 
 
 def run_episodes(
@@ -348,7 +392,11 @@ def run_episodes(
     progress: Callable[[int], None] | None = None,
 ) -> list[list[dict[str, float]]]:
     """Run ``n_episodes`` episodes of every configuration; ``out[c][e]`` is the summary
-    of episode ``e`` of ``configs[c]``. Identical for any ``jobs`` and backend."""
+    of episode ``e`` of ``configs[c]``. Identical for any ``jobs`` and backend.
+
+    The configurations are the tasks (their episodes share Eve's traces, see
+    :func:`simulate`). ``backend="dask"`` sends them to the dask.distributed cluster at
+    ``scheduler``, or, without an address, to a ``LocalCluster`` started for the call."""
     n_episodes = check_int(n_episodes, "n_episodes", low=1)
     jobs = check_int(jobs, "jobs", low=1)
     seed = check_int(seed, "seed", low=0)
@@ -366,64 +414,74 @@ def run_episodes(
         raise InvalidArgument(
             "backend", f"backend must be 'local' or 'dask', got {backend!r}"
         )
+    _check_scheduler(backend, scheduler)
     if progress is not None and not callable(progress):
         raise InvalidArgument(
             "progress", f"progress must be callable or None, got {type(progress).__name__}"
         )
-    tasks = [(cfg, seed, c, e) for c, cfg in enumerate(configs) for e in range(n_episodes)]
-    flat: list[dict[str, float]] = []
+    tasks = [(cfg, seed, c, n_episodes) for c, cfg in enumerate(configs)]
+    per_config: list[list[dict[str, float]]] = []
     if backend == "dask":
-        flat = _run_dask(tasks, scheduler)
+        per_config = _run_dask(tasks, scheduler)
         if progress:
-            progress(len(tasks))
-    elif backend == "local":
-        if jobs == 1:
-            for t in tasks:
-                flat.append(_episode_task(t))
-                if progress:
-                    progress(1)
-        else:
-            size = max(1, len(tasks) // (8 * jobs))
-            chunks = [tasks[i : i + size] for i in range(0, len(tasks), size)]
-            pool = ProcessPoolExecutor(max_workers=jobs)
-            try:
-                # submit, not Executor.map: map's generator cancels the pending futures
-                # when it is closed, and on Python 3.11 the pool's manager thread may be
-                # setting a result on one of them at that moment; it then dies printing
-                # "InvalidStateError: CANCELLED" over the user's Ctrl-C.
-                futures = [pool.submit(_episode_chunk, chunk) for chunk in chunks]
-                for fut in futures:
-                    for r in fut.result():
-                        flat.append(r)
-                        if progress:
-                            progress(1)
-            except BaseException:
-                # Ctrl-C (or a failed task): stop the workers instead of finishing every
-                # queued chunk first, as a `with` block's shutdown(wait=True) would (minutes
-                # on a large sweep). The manager thread then finds them dead, fails the
-                # queued futures with BrokenProcessPool (never cancelled, see above) and
-                # exits, so the join is quick.
-                for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                    proc.terminate()
-                pool.shutdown(wait=True)
-                raise
-            pool.shutdown()
+            progress(len(tasks) * n_episodes)
+    elif jobs == 1:
+        per_config = [_config_task(t, progress) for t in tasks]
     else:
-        raise InvalidArgument("backend", f"backend must be 'local' or 'dask', got {backend!r}")
-    return [flat[c * n_episodes : (c + 1) * n_episodes] for c in range(len(configs))]
+        size = max(1, len(tasks) // (8 * jobs))
+        chunks = [tasks[i : i + size] for i in range(0, len(tasks), size)]
+        pool = ProcessPoolExecutor(max_workers=jobs)
+        try:
+            # submit, not Executor.map: map's generator cancels the pending futures when it
+            # is closed, and on Python 3.11 the pool's manager thread may be setting a
+            # result on one of them at that moment; it then dies printing
+            # "InvalidStateError: CANCELLED" over the user's Ctrl-C.
+            futures = [pool.submit(_config_chunk, chunk) for chunk in chunks]
+            for fut in futures:
+                for r in fut.result():
+                    per_config.append(r)
+                    if progress:
+                        progress(n_episodes)
+        except BaseException:
+            # Ctrl-C (or a failed task): stop the workers instead of finishing every
+            # queued chunk first, as a `with` block's shutdown(wait=True) would (minutes
+            # on a large sweep). The manager thread then finds them dead, fails the
+            # queued futures with BrokenProcessPool (never cancelled, see above) and
+            # exits, so the join is quick.
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+            pool.shutdown(wait=True)
+            raise
+        pool.shutdown()
+    return per_config
 
 
-def _run_dask(tasks: list[tuple[Config, int, int, int]], scheduler: str | None) -> list[dict]:
+def _check_scheduler(backend: str, scheduler: str | None) -> None:
+    if scheduler and backend != "dask":
+        raise InvalidArgument(
+            "scheduler", f"scheduler: an address ({scheduler!r}) is for backend='dask' (an "
+            "existing cluster); drop it, or pass backend='dask'"
+        )
+
+
+def _run_dask(
+    tasks: list[tuple[Config, int, int, int]], scheduler: str | None
+) -> list[list[dict]]:
+    """The configurations on a dask.distributed cluster: the one at ``scheduler``, or a
+    ``LocalCluster`` started (and closed) here when no address is given."""
     try:
-        from distributed import Client
+        from distributed import Client, LocalCluster
     except ImportError as exc:  # pragma: no cover - depends on the parallel extra
         raise InvalidArgument(
             "backend", "backend='dask' needs the 'parallel' extra (dask[distributed])"
         ) from exc
-    if not scheduler:
-        raise InvalidArgument("scheduler", "scheduler: backend='dask' needs a scheduler address")
-    with Client(scheduler) as client:
-        futures = client.map(_episode_task, tasks, pure=False)
+    with contextlib.ExitStack() as stack:
+        if scheduler:
+            client = stack.enter_context(Client(scheduler))
+        else:
+            cluster = stack.enter_context(LocalCluster(processes=True, dashboard_address=None))
+            client = stack.enter_context(Client(cluster))
+        futures = client.map(_config_task, tasks, pure=False)
         return client.gather(futures)
 
 

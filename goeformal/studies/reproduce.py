@@ -90,7 +90,8 @@ def reproduce(
         ``QUICK`` episodes x steps for the sweeps (default) instead of the paper's ``FULL``.
     jobs, backend, scheduler :
         Workers for the sweeps (:func:`~goeformal.studies.episodes.run_episodes`); results
-        do not depend on them.
+        do not depend on them. ``backend="dask"`` without a ``scheduler`` address starts a
+        dask.distributed ``LocalCluster``.
     figures : sequence of {"2", "3", "4-6", "7"}
     seed : int
         Root seed of every episode.
@@ -116,8 +117,7 @@ def reproduce(
     jobs = check_int(jobs, "jobs", low=1)
     seed = check_int(seed, "seed", low=0)
     check_choice(backend, "backend", ("local", "dask"))
-    if backend == "dask" and not scheduler:
-        raise InvalidArgument("scheduler", "scheduler: backend='dask' needs a scheduler address")
+    ex._check_scheduler(backend, scheduler)
     base = ex.Setting() if base is None else base
     if not isinstance(base, ex.Setting):
         raise InvalidArgument("base", f"base must be a Setting, got {type(base).__name__}")
