@@ -33,7 +33,8 @@ def entropy_tau(args, **impl):
 @given(POLICIES)
 def test_entropy_tau_bounds(args):
     """H(τ), the τ law and the epoch law equal an independent computation from P^σ(s)
-    (checks.properties.tau_reference); 0 <= H(τ) <= log2 #{distinct σ}, H(τ) <= H(epoch law)."""
+    (goeformal.testing.oracles.tau_reference); 0 <= H(τ) <= log2 #{distinct σ},
+    H(τ) <= H(epoch law)."""
     entropy_tau(args)
 
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from goeformal.chains import MarkovSource, is_irreducible, period, stationary_distribution
 from goeformal.countermeasures import ADE, BobController, make_eve_tracker
-from goeformal.eavesdropping import EveModel, leakage_from_beliefs, smooth, track
+from goeformal.eavesdropping import EveModel, EveTracker, leakage_from_beliefs, smooth, track
 from goeformal.errors import InvalidArgument
 from goeformal.game import TimingGame, evaluate_history_dependent, solve_equilibrium
 from goeformal.scheduling import TimingPolicy
@@ -124,8 +124,6 @@ def test_naive_eve_on_patterns_she_thinks_impossible():
     for o, v in zip(dist.patterns, dist.values, strict=True):
         y = np.zeros(5, dtype=bool)
         y[list(o)] = True
-        from goeformal.eavesdropping import EveTracker
-
         tr = EveTracker(seen, 1, on_impossible="blind")
         for _ in track(tr, y):
             pass

@@ -175,6 +175,7 @@ def exact_leakage(
     eve : {"aware", "naive"}
         ``"aware"`` (default): Eve knows ``bob`` (Kerckhoffs) and her beliefs are the exact
         posteriors given the pattern. ``"naive"``: she believes Bob follows ``believed``.
+        (An ADE's own ``eve`` is the Eve *Bob* predicts against; this one measures.)
     believed : TimingPolicy, optional
         The naive Eve's ``σ`` (default: ``bob`` itself for a policy, ADE's ``σ`` for an
         ADE; required for a chooser). Only with ``eve="naive"``.
