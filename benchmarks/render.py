@@ -556,6 +556,10 @@ def render_markdown(rep: dict[str, Any], files: list[str]) -> str:
         L += [""]
     elif rep.get("e2e_skipped"):
         L += ["## 4. End to end", "", "Not run in this mode.", ""]
+    if rep.get("reproduce_speed"):  # benchmarks/reproduce_speed.py
+        from reproduce_speed import section
+
+        L += [*section(rep["reproduce_speed"]), ""]
     if rep.get("notes"):
         L += ["## Notes", "", *rep["notes"], ""]
     if pr:

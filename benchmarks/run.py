@@ -46,7 +46,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="write OUT/performance.md and OUT/img/perf_*.png (e.g. docs)")
     ap.add_argument("--render", type=Path, default=None, metavar="REPORT",
                     help="only re-render --out from an existing JSON report")
+    ap.add_argument("--reproduce-vs", default=None, metavar="COMMIT",
+                    help="only time `reproduce` (quick and full) of COMMIT against this tree "
+                         "(benchmarks/reproduce_speed.py), merged into the report")
     args = ap.parse_args(argv)
+    if args.reproduce_vs is not None:
+        import reproduce_speed
+
+        return reproduce_speed.main(["--old", args.reproduce_vs]
+                                    + (["--out", str(args.out)] if args.out else []))
     if args._game_worker:
         measure.game_worker()
         return 0
