@@ -1,0 +1,243 @@
+"""The double oracle for stationary equilibria (goeformal.game.double_oracle).
+
+Oracles, independent of the module under test: brute-force enumeration of every policy's
+exact tables (``game_tables``, itself checked against state-path enumeration in
+tests/test_game.py) for Bob's best response, and the compact LP over *all* policies,
+solved here with tight HiGHS tolerances for the value.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from goeformal.chains import MarkovSource, random_ergodic
+from goeformal.errors import InvalidArgument
+from goeformal.game import (
+    DoubleOracleEquilibrium,
+    TimingGame,
+    bob_tree,
+    game_tables,
+    guaranteed_payoff,
+    history_best_response,
+    payoff_against,
+    payoff_scale,
+    pull_graph,
+    solve_compact,
+    solve_double_oracle,
+    solve_equilibrium,
+    stationary_best_response,
+)
+from goeformal.studies.game import policy_index
+
+
+def random_game(rng: np.random.Generator, *, states=(2, 3, 4), tmax=(1, 2, 3),
+                horizon=(1, 2, 3, 4, 5), delay=(0, 1, 2), discount: bool = False,
+                max_policies: int = 81) -> TimingGame:
+    while True:
+        S, T = int(rng.choice(states)), int(rng.choice(tmax))
+        if T**S <= max_policies:
+            break
+    N, D = int(rng.choice(horizon)), int(rng.choice(delay))
+    src = MarkovSource(random_ergodic(S, rng), rng.dirichlet(np.ones(S)))
+    gamma = float(rng.uniform(0.3, 0.99)) if discount else 1.0
+    return TimingGame(src, horizon=N, D=D, beta=float(rng.uniform(0.0, 1.5)),
+                      epsilon=float(rng.uniform(0.0, 1.5)), t_max=T, discount=gamma)
+
+
+def compact_value(game: TimingGame) -> tuple[float, float]:
+    """The compact LP over every policy (``proofs/compact_lp.md``), written out here and
+    solved by HiGHS with tolerances 1e-10: ``(Bob's guarantee, Eve's guarantee)`` of the
+    solution, both recomputed from the strategies."""
+    tab = game_tables(game)
+    B, K, S = tab.flat_joint.shape
+    eps = game.epsilon
+    C = tab.flat_joint.transpose(1, 2, 0).reshape(K * S, B)
+    E = np.kron(np.eye(K), np.ones((S, 1)))
+    res = linprog(np.concatenate([-tab.reward, np.full(K, eps)]),
+                  A_ub=np.hstack([C, -E]), b_ub=np.zeros(K * S),
+                  A_eq=np.concatenate([np.ones(B), np.zeros(K)])[None], b_eq=[1.0],
+                  bounds=[(0, None)] * B + [(None, None)] * K, method="highs-ds",
+                  options={"primal_feasibility_tolerance": 1e-10,
+                           "dual_feasibility_tolerance": 1e-10})
+    assert res.status == 0, res.message
+    x = np.clip(res.x[:B], 0, None)
+    lam = -np.asarray(res.ineqlin.marginals).reshape(K, S)
+    sums = lam.sum(axis=1, keepdims=True)
+    q = lam / sums if eps > 0 else np.full((K, S), 1.0 / S)
+    return guaranteed_payoff(tab, x / x.sum()), float(payoff_against(tab, q).max())
+
+
+# --------------------------------------------------------------------------- the MILP
+
+
+@pytest.mark.parametrize("discount", [False, True], ids=["undiscounted", "discounted"])
+def test_milp_best_response_equals_brute_force(discount: bool) -> None:
+    rng = np.random.default_rng(140 + discount)
+    for _ in range(20):
+        game = random_game(rng, discount=discount)
+        graph = pull_graph(game)
+        tab = game_tables(game)
+        rows = graph.rows_of(tab.observations)
+        S = game.n_states
+        for kind in ("mixed", "pure", "blind"):
+            if kind == "mixed":
+                q = rng.dirichlet(np.ones(S), size=graph.n_observations)
+            elif kind == "pure":
+                q = np.eye(S)[rng.integers(0, S, size=graph.n_observations)]
+            else:
+                q = graph.prior_guess()
+            every = payoff_against(tab, q[rows])  # brute force: every policy's payoff
+            br = stationary_best_response(graph, q)
+            assert br.value == pytest.approx(every.max(), abs=1e-12)
+            assert every[policy_index(br.sigma, game.t_max)] == pytest.approx(br.value,
+                                                                               abs=1e-12)
+            assert br.milp_gap <= 1e-9 * payoff_scale(game)
+            assert br.upper >= every.max() - 1e-12
+
+
+def test_graph_observations_cover_every_policy_pattern() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(15):
+        game = random_game(rng)
+        graph = pull_graph(game)
+        tab = game_tables(game)
+        assert set(tab.observations) <= set(graph.observations)
+        tree = bob_tree(game)  # the tree's (any history-dependent Bob) are the same set
+        assert set(tree.observations) == set(graph.observations)
+
+
+def test_history_relaxation_bounds_the_stationary_best_response() -> None:
+    rng = np.random.default_rng(8)
+    for _ in range(15):
+        game = random_game(rng)
+        graph = pull_graph(game)
+        tree = bob_tree(game)
+        q = rng.dirichlet(np.ones(game.n_states), size=graph.n_observations)
+        hb, _ = history_best_response(tree, q[graph.rows_of(tree.observations)])
+        assert hb >= stationary_best_response(graph, q).value - 1e-12
+
+
+# --------------------------------------------------------------------------- double oracle
+
+
+def _games() -> list[TimingGame]:
+    rng = np.random.default_rng(2026)
+    games = [random_game(rng, horizon=(1, 2, 3, 4)) for _ in range(16)]
+    games += [random_game(rng, states=(3, 4), tmax=(2, 3), horizon=(4,), delay=(1,))
+              for _ in range(12)]  # larger ones, where Bob mixes more often
+    games += [random_game(rng, discount=True) for _ in range(4)]
+    src = MarkovSource(random_ergodic(5, rng))  # 243 policies
+    games.append(TimingGame(src, horizon=3, D=1, beta=0.6, epsilon=0.5, t_max=3))
+    return games
+
+
+def test_double_oracle_equals_compact_lp_and_certificate_checks_out() -> None:
+    games = _games()
+    mixed = 0
+    for game in games:
+        eq = solve_double_oracle(game)
+        assert isinstance(eq, DoubleOracleEquilibrium)
+        assert eq.success, eq.message
+        lo, hi = compact_value(game)
+        assert hi - lo <= 1e-9  # the reference LP is accurate
+        assert eq.value == pytest.approx(lo, abs=1e-9)
+        # the compact LP's own solve agrees within its certified interval
+        c = solve_compact(game_tables(game))
+        assert eq.certificate.bob_guarantee <= c.certificate.eve_guarantee + 1e-12
+        assert c.certificate.bob_guarantee <= eq.certificate.eve_guarantee + 1e-12
+        # certificate, recomputed on the full tables from the returned strategies
+        full = game_tables(game)
+        x = np.zeros(full.n_policies)
+        for sigma, p in zip(eq.tables.policies, eq.bob_strategy, strict=True):
+            x[policy_index(sigma, game.t_max)] += p
+        assert guaranteed_payoff(full, x) == pytest.approx(eq.certificate.bob_guarantee,
+                                                           abs=1e-12)
+        q = eq.eve_strategy[eq.graph.rows_of(full.observations)]
+        assert payoff_against(full, q).max() <= eq.certificate.eve_guarantee + 1e-12
+        assert eq.certificate.max_deviation_gain <= 1e-9 * payoff_scale(game)
+        np.testing.assert_allclose(eq.eve_strategy.sum(axis=1), 1.0, atol=1e-9)
+        # the trace
+        tr = eq.trace
+        assert len(tr) == eq.iterations >= 1
+        assert [r["working_set"] for r in tr] == list(range(tr[0]["working_set"],
+                                                           tr[0]["working_set"] + len(tr)))
+        assert all(b["best_upper"] <= a["best_upper"] for a, b in itertools.pairwise(tr))
+        assert tr[-1]["best_upper"] - tr[-1]["lower"] <= 1e-9 * payoff_scale(game)
+        assert all(r["history_bound"] is None or r["history_bound"] >= eq.value - 1e-9
+                   for r in tr)
+        assert eq.n_policies == game.n_policies and eq.working_set <= game.n_policies
+        mixed += len(eq.bob_support()) > 1
+    assert len(games) >= 30
+    assert mixed >= 3  # genuinely mixed equilibria, not only pure saddle points
+
+
+def test_solve_equilibrium_double_oracle_and_a_small_start() -> None:
+    rng = np.random.default_rng(11)
+    game = random_game(rng, states=(3,), tmax=(3,), horizon=(4,), delay=(1,))
+    eq = solve_equilibrium(game, method="double-oracle")
+    assert isinstance(eq, DoubleOracleEquilibrium) and eq.success
+    one = solve_double_oracle(game, initial=[[1, 1, 1]], history_bound=False)
+    assert one.success and one.value == pytest.approx(eq.value, abs=1e-9)
+    assert all(r["history_bound"] is None for r in one.trace)
+    assert one.trace[0]["working_set"] == 1
+
+
+def test_iteration_cap_is_reported_not_certified() -> None:
+    src = MarkovSource(random_ergodic(5, 3))
+    game = TimingGame(src, horizon=4, D=1, beta=0.6, epsilon=0.5, t_max=3)
+    eq = solve_double_oracle(game, max_iterations=1, initial=[[3, 3, 3, 3, 3]],
+                             history_bound=False)
+    assert eq.status == "max_iterations=1 reached"
+    assert not eq.success and "NOT certified" in eq.message
+    assert eq.certificate.eve_guarantee - eq.certificate.bob_guarantee > 1e-7
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def _tiny() -> TimingGame:
+    return TimingGame(MarkovSource([[0.9, 0.1], [0.3, 0.7]]), horizon=3, D=1, beta=0.5,
+                      epsilon=1.0, t_max=2)
+
+
+@pytest.mark.parametrize(("kwargs", "argument"), [
+    ({"rel_gap": -1.0}, "rel_gap"),
+    ({"tol": -1.0}, "tol"),
+    ({"max_iterations": 0}, "max_iterations"),
+    ({"initial": [[1, 2, 1]]}, "initial"),
+    ({"initial": [[1, 3]]}, "initial"),
+    ({"initial": np.empty((0, 2))}, "initial"),
+    ({"history_bound": "yes"}, "history_bound"),
+    ({"max_variables": 1}, "max_variables"),
+])
+def test_bad_arguments_are_named(kwargs: dict, argument: str) -> None:
+    with pytest.raises(InvalidArgument) as exc:
+        solve_double_oracle(_tiny(), **kwargs)
+    assert exc.value.argument == argument
+
+
+def test_bad_graph_q_and_entry_point_arguments_are_named() -> None:
+    game, other = _tiny(), _tiny()
+    graph = pull_graph(game)
+    cases = [
+        (lambda: solve_double_oracle(game, graph=pull_graph(other)), "graph"),
+        (lambda: solve_double_oracle("game"), "game"),
+        (lambda: stationary_best_response(graph, np.ones((2, 2))), "q"),
+        (lambda: stationary_best_response(graph, np.ones((graph.n_observations, 2))), "q"),
+        (lambda: stationary_best_response(graph, graph.prior_guess(), gap=-1.0), "gap"),
+        (lambda: stationary_best_response("graph", graph.prior_guess()), "graph"),
+        (lambda: pull_graph(game, max_variables=0), "max_variables"),
+        (lambda: solve_equilibrium(game, method="double-oracle", tables=game_tables(game)),
+         "tables"),
+        (lambda: solve_equilibrium(game, method="double-oracle", solver="CLARABEL"),
+         "solver"),
+    ]
+    for call, argument in cases:
+        with pytest.raises(InvalidArgument) as exc:
+            call()
+        assert exc.value.argument == argument
+
