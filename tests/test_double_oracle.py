@@ -19,6 +19,7 @@ from goeformal.errors import InvalidArgument
 from goeformal.game import (
     DoubleOracleEquilibrium,
     TimingGame,
+    best_pure_policy,
     bob_tree,
     game_tables,
     guaranteed_payoff,
@@ -97,6 +98,11 @@ def test_milp_best_response_equals_brute_force(discount: bool) -> None:
                                                                                abs=1e-12)
             assert br.milp_gap <= 1e-9 * payoff_scale(game)
             assert br.upper >= every.max() - 1e-12
+        # the best pure policy against an Eve who knows it (epigraph MILP)
+        pure = tab.reward - game.epsilon * tab.flat_joint.max(axis=2).sum(axis=1)
+        best = best_pure_policy(graph)
+        assert best.value == pytest.approx(pure.max(), abs=1e-12)
+        assert pure[policy_index(best.sigma, game.t_max)] == pytest.approx(pure.max(), abs=1e-12)
 
 
 def test_graph_observations_cover_every_policy_pattern() -> None:

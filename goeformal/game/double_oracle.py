@@ -59,6 +59,7 @@ from goeformal.game.model import (
     guaranteed_payoff,
     mixture_joint,
     payoff_against,
+    policy_guarantee,
     policy_label,
 )
 from goeformal.game.sequence import BobTree, bob_tree, history_best_response
@@ -71,6 +72,7 @@ __all__ = [
     "BestResponse",
     "DoubleOracleEquilibrium",
     "PullGraph",
+    "best_pure_policy",
     "payoff_scale",
     "pull_graph",
     "solve_double_oracle",
@@ -372,7 +374,6 @@ class BestResponse(Result):
         HiGHS's dual bound: no policy earns more against ``q`` (up to its tolerances).
     milp_gap : float
         ``bound - value``; ``<= gap`` when the MILP was solved to optimality.
-    status : str
     seconds : float
     nodes : int
         Branch-and-bound nodes.
@@ -382,7 +383,6 @@ class BestResponse(Result):
     value: float
     bound: float
     milp_gap: float
-    status: str
     seconds: float
     nodes: int
 
@@ -405,38 +405,52 @@ def _as_q(graph: PullGraph, q: ArrayLike) -> NDArray[np.float64]:
 
 
 class _Milp:
-    """One HiGHS model of the best-response MILP, re-used across objectives."""
+    """One HiGHS model of the best-response MILP, re-used across objectives.
 
-    def __init__(self, graph: PullGraph, gap: float) -> None:
+    Columns: the flows ``v``, the binaries ``x``, and with ``epigraph=True`` one variable
+    ``u_i >= W[i, s]`` per observation (the MILP of Bob's best *pure* policy against an
+    Eve who knows it, :func:`best_pure_policy`)."""
+
+    def __init__(self, graph: PullGraph, gap: float, *, epigraph: bool = False) -> None:
         import highspy
 
         self.hs = highspy
         self.graph = graph
         S, T = graph.game.n_states, graph.game.t_max
         n_f, n_x = graph.n_flows, graph.n_binaries
-        A = sp.vstack([
-            sp.hstack([graph.flow_eq, sp.csr_matrix((graph.flow_eq.shape[0], n_x))]),
-            graph.link,
-            sp.hstack([sp.csr_matrix((S, n_f)), sp.kron(sp.eye(S), np.ones((1, T)))]),
-        ], format="csr")
+        n_u = graph.n_observations if epigraph else 0
         n_eq, n_link = graph.flow_eq.shape[0], graph.link.shape[0]
+        blocks = [
+            [graph.flow_eq, sp.csr_matrix((n_eq, n_x + n_u))],
+            [graph.link, sp.csr_matrix((n_link, n_u))],
+            [sp.csr_matrix((S, n_f)), sp.kron(sp.eye(S), np.ones((1, T))),
+             sp.csr_matrix((S, n_u))],
+        ]
+        n_epi = n_u * S
+        if epigraph:  # W v - u_i <= 0 for every observation i and state s
+            blocks.append([graph.joint, sp.csr_matrix((n_epi, n_x)),
+                           -sp.kron(sp.eye(n_u), np.ones((S, 1)))])
+        A = sp.vstack([sp.hstack(b) for b in blocks], format="csr")
         inf = highspy.kHighsInf
-        lo = np.concatenate([graph.flow_rhs, np.full(n_link, -inf), np.ones(S)])
-        hi = np.concatenate([graph.flow_rhs, np.zeros(n_link), np.ones(S)])
+        lo = np.concatenate([graph.flow_rhs, np.full(n_link, -inf), np.ones(S),
+                             np.full(n_epi, -inf)])
+        hi = np.concatenate([graph.flow_rhs, np.zeros(n_link), np.ones(S), np.zeros(n_epi)])
+        n = n_f + n_x + n_u
         lp = highspy.HighsLp()
-        lp.num_col_ = n_f + n_x
-        lp.num_row_ = n_eq + n_link + S
-        lp.col_cost_ = np.zeros(n_f + n_x)
-        lp.col_lower_ = np.zeros(n_f + n_x)
-        lp.col_upper_ = np.concatenate([np.full(n_f, 1.0), np.ones(n_x)])
+        lp.num_col_ = n
+        lp.num_row_ = A.shape[0]
+        lp.col_cost_ = np.zeros(n)
+        lp.col_lower_ = np.zeros(n)
+        lp.col_upper_ = np.concatenate([np.ones(n_f + n_x), np.full(n_u, inf)])
         lp.row_lower_ = lo
         lp.row_upper_ = hi
         lp.a_matrix_.format_ = highspy.MatrixFormat.kRowwise
         lp.a_matrix_.start_ = A.indptr.astype(np.int32)
         lp.a_matrix_.index_ = A.indices.astype(np.int32)
         lp.a_matrix_.value_ = A.data
-        lp.integrality_ = [highspy.HighsVarType.kContinuous] * n_f + [
-            highspy.HighsVarType.kInteger] * n_x
+        lp.integrality_ = ([highspy.HighsVarType.kContinuous] * n_f
+                           + [highspy.HighsVarType.kInteger] * n_x
+                           + [highspy.HighsVarType.kContinuous] * n_u)
         lp.sense_ = highspy.ObjSense.kMaximize
         with quiet_stdout():
             h = highspy.Highs()
@@ -449,13 +463,16 @@ class _Milp:
         h.setOptionValue("dual_feasibility_tolerance", 1e-9)
         h.passModel(lp)
         self.h = h
-        self.n = n_f + n_x
+        self.n = n
+        self.n_u = n_u
 
-    def solve(self, cost: NDArray[np.float64], offset: float = 0.0
-              ) -> tuple[NDArray[np.int64], float, float, str, int]:
+    def solve(self, cost: NDArray[np.float64]) -> tuple[NDArray[np.int64], float, float, int]:
+        """``(σ, objective, dual bound, nodes)`` for the flow costs ``cost`` (the ``u_i``
+        of the epigraph cost ``-ε`` each)."""
         g = self.graph
         S, T = g.game.n_states, g.game.t_max
-        full = np.concatenate([cost, np.zeros(g.n_binaries)])
+        full = np.concatenate([cost, np.zeros(g.n_binaries),
+                               np.full(self.n_u, -g.game.epsilon)])
         self.h.changeColsCost(self.n, np.arange(self.n, dtype=np.int32), full)
         with quiet_stdout():
             self.h.run()
@@ -464,10 +481,9 @@ class _Milp:
             raise RuntimeError(
                 f"best-response MILP not solved: {self.h.modelStatusToString(status)}")
         info = self.h.getInfo()
-        xs = np.asarray(self.h.getSolution().col_value)[g.n_flows:].reshape(S, T)
-        sigma = xs.argmax(axis=1).astype(np.int64) + 1
-        return (sigma, float(info.objective_function_value) + offset,
-                float(info.mip_dual_bound) + offset, self.h.modelStatusToString(status),
+        xs = np.asarray(self.h.getSolution().col_value)[g.n_flows: g.n_flows + S * T]
+        sigma = xs.reshape(S, T).argmax(axis=1).astype(np.int64) + 1
+        return (sigma, float(info.objective_function_value), float(info.mip_dual_bound),
                 int(info.mip_node_count))
 
 
@@ -517,10 +533,36 @@ def stationary_best_response(
     milp = _Milp(graph, gap) if _milp is None else _milp
     eps = graph.game.epsilon
     cost = graph.reward - eps * np.asarray(graph.joint.T @ qq.ravel()).ravel()
-    sigma, _, bound, status, nodes = milp.solve(cost)
+    sigma, _, bound, nodes = milp.solve(cost)
     value = float(_policy_payoffs(graph, sigma[None, :], qq)[0])
-    return BestResponse(sigma, value, bound, bound - value, status,
-                        time.perf_counter() - t0, nodes)
+    return BestResponse(sigma, value, bound, bound - value, time.perf_counter() - t0, nodes)
+
+
+def best_pure_policy(graph: PullGraph, *, gap: float | None = None) -> BestResponse:
+    """Bob's best *pure* stationary policy against an Eve who knows it and plays her MAP
+    guesses, ``max_σ R_σ − ε Σ_i max_s W_σ[i, s]``, over all ``T_max^|S|`` policies: the
+    MILP of :func:`stationary_best_response` with one epigraph variable per observation
+    (``proofs/double_oracle.md``, §1). ``value`` is the policy's exact guarantee
+    (:func:`~goeformal.game.policy_guarantee`).
+
+    Examples
+    --------
+    >>> from goeformal.chains import MarkovSource
+    >>> from goeformal.game import game_tables
+    >>> g = TimingGame(MarkovSource([[0.9, 0.1], [0.3, 0.7]]), horizon=3, D=1,
+    ...                beta=0.5, epsilon=1.0, t_max=2)
+    >>> best = best_pure_policy(pull_graph(g))
+    >>> tab = game_tables(g)                     # brute force over the 4 policies
+    >>> every = tab.reward - g.epsilon * tab.flat_joint.max(axis=2).sum(axis=1)
+    >>> bool(abs(best.value - every.max()) < 1e-12), best.milp_gap <= 1e-9
+    (True, True)
+    """
+    check_type(graph, "graph", PullGraph)
+    gap = 1e-10 * payoff_scale(graph.game) if gap is None else check_real(gap, "gap", low=0.0)
+    t0 = time.perf_counter()
+    sigma, _, bound, nodes = _Milp(graph, gap, epigraph=True).solve(graph.reward)
+    value = policy_guarantee(graph.game, sigma)
+    return BestResponse(sigma, value, bound, bound - value, time.perf_counter() - t0, nodes)
 
 
 # --------------------------------------------------------------------------- double oracle
@@ -809,7 +851,7 @@ def solve_double_oracle(
         if best_upper - lower > stop:  # the history bound did not close the gap
             cost = graph.reward - eps * np.asarray(graph.joint.T @ q.ravel()).ravel()
             t_milp = time.perf_counter()
-            sigma, _, bound, _, nodes = milp.solve(cost)
+            sigma, _, bound, nodes = milp.solve(cost)
             t_milp = time.perf_counter() - t_milp
             value = float(_policy_payoffs(graph, sigma[None, :], q)[0])
             upper = max(value, bound)
