@@ -20,9 +20,11 @@ from goeformal.game import (
     DEFAULT_MAX_SEQUENCES,
     BobTree,
     Chooser,
+    DoubleOracleEquilibrium,
     GameTables,
     HistoryEquilibrium,
     TimingGame,
+    best_pure_policy,
     bob_tree,
     entropy_guarantee,
     evaluate_history_dependent,
@@ -30,6 +32,7 @@ from goeformal.game import (
     interval_label,
     mixture_joint,
     payoff_matrix_shape,
+    policy_guarantee,
     policy_label,
     solve_compact,
     solve_entropy_game,
@@ -112,9 +115,14 @@ def benchmark(
     ``"accuracy"``, else ``"stationary"``, with the reason under ``bob_fallback``.
 
     ``payoff="accuracy"`` is the game of correct guesses (LP, ``method`` and ``solver``
-    apply to the stationary LP); ``payoff="entropy"`` the log-score game
-    (:func:`solve_entropy_game`, conic solver CLARABEL, stationary Bob only), where every
-    scheduler's guarantee is its reward plus ε times Eve's exact conditional entropy.
+    apply to the stationary LP; ``method="compact"``, the default, switches to
+    ``"double-oracle"`` by itself when the tables of all ``T_max^|S|`` policies would
+    exceed :func:`~goeformal.game.game_tables`' size guards, ``max_policies`` or
+    ``max_table_entries``, and says so under ``game["method_fallback"]``; the best pure
+    ``σ`` is then found by :func:`~goeformal.game.best_pure_policy`); ``payoff="entropy"``
+    the log-score game (:func:`solve_entropy_game`, conic solver CLARABEL, stationary Bob
+    only), where every scheduler's guarantee is its reward plus ε times Eve's exact
+    conditional entropy.
 
     ``baselines`` (:func:`~goeformal.scheduling.schedule_baselines` on the game's chain,
     ``β`` and ``T_max``) saves re-solving MPI when the caller has them already (the CLI
@@ -137,7 +145,9 @@ def benchmark(
         (``guaranteed / value`` when ``value > 0``, else ``None``), each keyed ``mpi``,
         ``pp``, ``best_pure``, ``ade`` (``ade`` ``None`` without a chooser), ``policies``
         (labels of the stationary schedulers) and ``game`` (parameters, ``method`` of the
-        class solved, ``n_sequences`` of Bob's tree when solved). Against the stationary
+        class solved, ``n_sequences`` of Bob's tree when solved, ``n_policies``
+        ``= T_max^|S|``, and with the double oracle its ``iterations`` and final
+        ``working_set``, ``None`` otherwise, and ``method_fallback``). Against the stationary
         value a history-dependent chooser's gap may be negative; against the history
         value no gap is.
 
@@ -189,11 +199,23 @@ def benchmark(
 
     if bob == "history":  # asked for: its size guard fails before anything is solved
         build_tree()
-    tab = game_tables(game) if tables is None else tables
+    tab: GameTables | None = tables
+    method_fallback: str | None = None
+    if tab is None and not (payoff == "accuracy" and method == "double-oracle"):
+        try:
+            tab = game_tables(game)
+        except InvalidArgument as exc:  # too many policies to tabulate: double oracle
+            if (payoff != "accuracy" or method != "compact"
+                    or exc.argument not in ("max_policies", "max_table_entries")):
+                raise
+            method, method_fallback = "double-oracle", str(exc)
+    pure: np.ndarray | None = None
     if payoff == "accuracy":
-        eq_s = solve_equilibrium(game, method=method, solver=solver, tables=tab)  # type: ignore[arg-type]
-        pure = pure_guarantees(tab)
+        eq_s = solve_equilibrium(game, method=method, solver=solver,  # type: ignore[arg-type]
+                                 tables=None if method == "double-oracle" else tab)
+        pure = None if tab is None else pure_guarantees(tab)
     else:
+        assert tab is not None
         eq_s = solve_entropy_game(game, tables=tab)
         B = len(tab.policies)
         pure = np.array([entropy_guarantee(tab, np.eye(B)[i]) for i in range(B)])
@@ -217,13 +239,22 @@ def benchmark(
             )
         gamma = bp.gamma
     mpi, pp = baselines.sigma, baselines.pp
-    best = int(np.argmax(pure))
-    guaranteed: dict[str, float | None] = {
-        "mpi": float(pure[policy_index(mpi, game.t_max)]),
-        "pp": float(pure[policy_index(pp, game.t_max)]),
-        "best_pure": float(pure[best]),
-        "ade": None,
-    }
+    if pure is None:  # no tables of every policy: one table each, the best pure by MILP
+        best_p = best_pure_policy(eq_s.graph)  # type: ignore[union-attr]
+        best_label = policy_label(best_p.sigma)
+        guaranteed: dict[str, float | None] = {
+            "mpi": policy_guarantee(game, mpi), "pp": policy_guarantee(game, pp),
+            "best_pure": best_p.value, "ade": None,
+        }
+    else:
+        best = int(np.argmax(pure))
+        best_label = policy_label(tab.policies[best])  # type: ignore[union-attr]
+        guaranteed = {
+            "mpi": float(pure[policy_index(mpi, game.t_max)]),
+            "pp": float(pure[policy_index(pp, game.t_max)]),
+            "best_pure": float(pure[best]),
+            "ade": None,
+        }
     if chooser is not None:
         ev = evaluate_history_dependent(game, chooser)
         guaranteed["ade"] = ev.guaranteed_payoff if payoff == "accuracy" else ev.entropy_payoff
@@ -232,6 +263,7 @@ def benchmark(
     gaps = {k: (None if g is None else v - g) for k, g in guaranteed.items()}
     ratios = {k: (None if g is None or not v > 0 else g / v) for k, g in guaranteed.items()}
     stationary_support = eq_s.bob_support()
+    do = isinstance(eq_s, DoubleOracleEquilibrium)
     return {
         "value": v,
         "bob_class": "stationary" if eq_h is None else "history",
@@ -250,7 +282,7 @@ def benchmark(
         "policies": {
             "mpi": policy_label(mpi),
             "pp": policy_label(pp),
-            "best_pure": policy_label(tab.policies[best]),
+            "best_pure": best_label,
         },
         "game": {
             "n_states": game.n_states,
@@ -265,6 +297,10 @@ def benchmark(
             "solver": eq.solver,
             "payoff": payoff,
             "n_sequences": None if eq_h is None else eq_h.tree.n_sequences,
+            "n_policies": game.n_policies,
+            "iterations": eq_s.iterations if do else None,
+            "working_set": eq_s.working_set if do else None,
+            "method_fallback": method_fallback,
         },
     }
 
