@@ -9,12 +9,14 @@ solved here with tight HiGHS tolerances for the value.
 from __future__ import annotations
 
 import itertools
+import json
 
 import numpy as np
 import pytest
 from scipy.optimize import linprog
 
 from goeformal.chains import MarkovSource, random_ergodic
+from goeformal.cli import main
 from goeformal.errors import InvalidArgument
 from goeformal.game import (
     DoubleOracleEquilibrium,
@@ -26,13 +28,14 @@ from goeformal.game import (
     history_best_response,
     payoff_against,
     payoff_scale,
+    policy_guarantee,
     pull_graph,
     solve_compact,
     solve_double_oracle,
     solve_equilibrium,
     stationary_best_response,
 )
-from goeformal.studies.game import policy_index
+from goeformal.studies.game import game_report, policy_index
 
 
 def random_game(rng: np.random.Generator, *, states=(2, 3, 4), tmax=(1, 2, 3),
@@ -247,3 +250,39 @@ def test_bad_graph_q_and_entry_point_arguments_are_named() -> None:
             call()
         assert exc.value.argument == argument
 
+
+
+# --------------------------------------------------------------------------- studies, CLI
+
+
+def test_game_report_switches_to_double_oracle_above_the_policy_guard() -> None:
+    # 2^15 = 32 768 policies > DEFAULT_MAX_POLICIES: the compact tables are refused
+    src = MarkovSource(random_ergodic(15, 15))
+    game = TimingGame(src, horizon=2, D=0, beta=0.6, epsilon=0.5, t_max=2)
+    rep = game_report(game, bob="stationary")
+    info = rep["game"]
+    assert info["method_stationary"] == "double-oracle"
+    assert "max_policies" in info["method_fallback"]
+    assert info["n_policies"] == 2**15 and info["iterations"] >= 1
+    assert 1 <= info["working_set"] <= info["n_policies"]
+    assert rep["certificate_stationary"]["passed"]
+    # every scheduler's guarantee is at most the value; the best pure σ's is the MILP's
+    assert all(g <= rep["value"] + 1e-9 for g in rep["guaranteed"].values() if g is not None)
+    sigma = [int(v) for v in rep["policies"]["best_pure"].split(",")]
+    assert policy_guarantee(game, sigma) == pytest.approx(rep["guaranteed"]["best_pure"])
+
+
+def test_cli_game_method_double_oracle(capsys) -> None:
+    rc = main(["game", "--states", "3", "--tmax", "2", "--horizon", "4", "--D", "1",
+               "--bob", "stationary", "--method", "double-oracle", "--json"])
+    out, _ = capsys.readouterr()
+    assert rc == 0
+    rep = json.loads(out)
+    assert rep["game"]["method"] == "double-oracle" and rep["game"]["method_fallback"] is None
+    assert rep["game"]["n_policies"] == 8 and rep["game"]["iterations"] >= 1
+    assert rep["certificate"]["passed"]
+    rc = main(["game", "--states", "3", "--tmax", "2", "--horizon", "4", "--D", "1",
+               "--bob", "stationary", "--json"])
+    compact = json.loads(capsys.readouterr()[0])
+    assert compact["game"]["working_set"] is None
+    assert rep["value"] == pytest.approx(compact["value"], abs=1e-9)

@@ -40,7 +40,9 @@ def game(
     payoff: Annotated[PayoffOpt, typer.Option(help="Eve's score.")] = PayoffOpt.accuracy,
     bob: Annotated[BobOpt | None, typer.Option(help="Bob's strategies: history-dependent "
                    "(default if his tree fits) or stationary σ.")] = None,
-    method: Annotated[GameMethodOpt, typer.Option(help="LP form.")] = GameMethodOpt.compact,
+    method: Annotated[GameMethodOpt, typer.Option(help="Stationary solver: LP form, or double "
+                      "oracle (default when the policies exceed the size guard).")
+                      ] = GameMethodOpt.compact,
     solver: Annotated[SolverOpt, typer.Option(help="LP solver.")] = SolverOpt.HIGHS,
     l_min: Annotated[float, typer.Option(help="ADE's L_min.")] = 0.4,
     l_max: Annotated[float, typer.Option(help="ADE's L_max.")] = 0.6,
