@@ -78,6 +78,9 @@ PREDICTIONS: tuple[str, ...] = ("interval", "pull")
 
 GOAL, PERIODIC = 0, 1
 
+#: Periodic intervals ADE's naive-Eve predictions walk ahead at once (:meth:`ADE.decide`).
+SPECULATE = 8
+
 
 def ade_rule(xi: int, l_sem: float, l_per: float, l_min: float, l_max: float) -> int:
     """Alg. 1 of the paper: the new mode (0 = goal-oriented, 1 = periodic).
@@ -294,22 +297,66 @@ class ADE:
                 out[xi, s] = _ade_rule(xi, l_sem[int(sig[s])], l_per, self.l_min, self.l_max)
         return out
 
-    def decide(self, tracker: EveTracker, mode: int, s: int) -> tuple[int, Forecast]:
+    def decide(
+        self, tracker: EveTracker, mode: int, s: int, ahead: dict | None = None
+    ) -> tuple[int, Forecast]:
         """Alg. 1 for the naive Eve at one pull: the new mode after receiving ``s`` in
         ``mode``, computing only the prediction the rule reads (``L_sem`` of ``σ(s)`` in mode
         0, ``L_per`` in mode 1), so ``mode_map(tracker)[mode, s]``. Also returns Eve's
         ``(leakage, guess)`` at the steps of the interval it then chooses, when that interval
         was the one predicted (the naive Eve reads both candidates through ``σ``, which is
-        the real tracker's model: the forecast is the real future of that tracker)."""
+        the real tracker's model: the forecast is the real future of that tracker).
+
+        ``ahead``, a dict kept by the caller along one episode, holds the periodic mode's
+        predictions for its next pulls, walked :data:`SPECULATE` intervals ahead at once
+        (while ADE stays periodic the public history is known in advance); it is emptied
+        when ADE leaves the periodic mode."""
         if self.eve != "naive":
             raise InvalidArgument("eve", "decide is the naive Eve's rule; the aware Eve's "
                                   "tracker computes ADE's mode map itself")
+        if mode == PERIODIC and ahead is not None:
+            if tracker.n not in ahead:
+                ahead.clear()
+                ahead.update(self._periodic_ahead(tracker))
+            if tracker.n in ahead:
+                value, forecast = ahead.pop(tracker.n)
+                new = _ade_rule(mode, value, value, self.l_min, self.l_max)
+                if new == PERIODIC:
+                    return new, forecast
+                ahead.clear()
+                return new, {}
         tau = int(self.policy.sigma[s]) if mode == GOAL else self.period
         forecasts: dict[int, Forecast] = {}
         value = _predictions(tracker, [tau], None, self.prediction, forecasts)[tau]
         new = _ade_rule(mode, value, value, self.l_min, self.l_max)
         chosen = int(self.policy.sigma[s]) if new == GOAL else self.period
         return new, forecasts.get(chosen, {})
+
+    def _periodic_ahead(self, tracker: EveTracker) -> dict[int, tuple[float, Forecast]]:
+        """``L_per`` and the forecast at this pull and the next ``SPECULATE - 1`` periodic
+        pulls, assuming ADE stays periodic: one walk of the public history that then
+        follows, read out at once (the same numbers as one prediction per pull; empty for
+        a tracker that cannot be read out in batches)."""
+        T = self.period
+        silent = tracker.clone(tau_table=None, on_impossible="blind")
+        if not silent._batchable():
+            return {}
+        n0 = tracker.n
+        eps = list(silent._epochs)
+        for k in range(1, SPECULATE * T + 1):
+            silent.observe(k % T == 0)
+            if k % T == 0:
+                eps.append(silent._epochs[-1])
+        leak, guess = silent.window_readouts(eps, np.arange(n0 + 1, n0 + SPECULATE * T + 1))
+        out: dict[int, tuple[float, Forecast]] = {}
+        for j in range(SPECULATE):
+            t = n0 + j * T
+            seg = {t + i: (float(leak[j * T + i - 1]), int(guess[j * T + i - 1]))
+                   for i in range(1, T + 1)}
+            worst = max((seg[t + i][0] for i in range(1, T)), default=-np.inf)
+            value = seg[t + T][0]
+            out[t] = (float(value if self.prediction == "pull" else max(worst, value)), seg)
+        return out
 
     def eve_model(self, source: MarkovSource) -> EveModel:
         return EveModel(source, self.policy)
@@ -401,6 +448,7 @@ class BobController:
         #: of the interval it chose (naive Eve): pass it as ``known`` to
         #: :func:`~goeformal.eavesdropping.leakage_steps` to skip recomputing them.
         self.forecast: Forecast = {}
+        self._periodic: dict = {}  # ADE's periodic predictions walked ahead
         self._tables = bob.tables() if isinstance(bob, ADE) else sig[None, :]
 
     @property
@@ -420,7 +468,7 @@ class BobController:
                     f"pull of step {n}: drive it with goeformal.eavesdropping.track"
                 )
             if bob.eve == "naive":
-                self.mode, ahead = bob.decide(tr, self.mode, s)
+                self.mode, ahead = bob.decide(tr, self.mode, s, self._periodic)
                 self.forecast.update(ahead)
             else:
                 self.mode = int(tr.last_mode_map[self.mode, s])

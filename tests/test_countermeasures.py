@@ -305,3 +305,25 @@ def test_batched_predictions_equal_the_step_by_step_walk(rule, monkeypatch):
             checked += 1
         blind += bool(tr.blind_steps)
     assert checked >= 30 and blind >= 3
+
+
+@pytest.mark.parametrize("rule", ["interval", "pull"])
+def test_periodic_walk_ahead_changes_no_number(rule, monkeypatch):
+    """ADE's periodic predictions walked several intervals ahead (one batch) give the very
+    episodes of one prediction per pull: same leakage, guesses and modes, on tiny chains and
+    thresholds where the naive ADE switches both ways."""
+    switched_back = stayed = 0
+    for seed in range(8):
+        src, pol = _tiny(seed, S=4, T=4)
+        ade = ADE(pol, period=3, l_min=0.55, l_max=0.75, D=2, prediction=rule)
+        rng_seed = [21, seed]
+        fast = simulate(src, ade, 150, np.random.default_rng(rng_seed), beta=0.5)
+        with monkeypatch.context() as m:
+            m.setattr(ADE, "_periodic_ahead", lambda self, tracker: {})
+            slow = simulate(src, ade, 150, np.random.default_rng(rng_seed), beta=0.5)
+        for name in ("leakage", "eve_guess", "mode", "pulls"):
+            assert getattr(fast, name).tolist() == getattr(slow, name).tolist(), name
+        switched_back += fast.switches()["switches_to_goal"] > 0
+        runs = "".join(map(str, fast.mode.tolist())).split("0")
+        stayed += max(map(len, runs)) >= 9  # three periodic intervals in a row
+    assert switched_back >= 2 and stayed >= 2

@@ -20,11 +20,13 @@ from goeformal.studies.episodes import (
     EpisodeResult,
     Setting,
     bob_for,
+    fig7_table,
     figure2_table,
     grid_table,
     run_episodes,
     setting_baselines,
     simulate,
+    simulate_config,
 )
 
 SETTING = Setting()  # β = 1, θ = 32 (inverse reading), D = 5, L_min/L_max = 0.4/0.6
@@ -353,3 +355,42 @@ def test_batched_readout_equals_the_step_by_step_loop():
             lk.READOUT_CHUNK = chunk
         assert leak.tolist() == [v for v, _ in want]
         assert guess.tolist() == [g for _, g in want]
+
+
+def test_forensics_default_reading_is_the_reproduction_and_scores_are_distances():
+    """On a tiny grid: the default reading's Fig. 7 numbers are fig7_table's (the same
+    seeds and configuration indices), the expected reward is recomputed here from the
+    episode, and a reading equal to the paper's numbers scores 0."""
+    from goeformal.studies import forensics as fx
+
+    res = fx.forensics(axes={"theta_reading": ("inverse",), "gamma": (0.99,),
+                             "smoother": ("exact",), "prediction": ("interval", "pull"),
+                             "eve": ("naive",)},
+                       grid=(1, 20), fig7=(2, 30), thetas=(32.0,), betas=(1.0, 2.0))
+    assert len(res.rows) == 2 * 2 * 2  # prediction x accuracy steps x reward
+    default = next(r for r in res.rows if r["label"] == "default")
+    table = fig7_table(2, 30, 0)
+    for d in (1, 5, 10, 15):
+        row = {r["policy"]: r for r in table if r["D"] == d}
+        got = default["numbers"]["fig7"][d]
+        assert got["leak_mpi"] == pytest.approx(row["mpi"]["mean_leakage"], abs=1e-12)
+        assert got["leak_ade"] == pytest.approx(row["ade"]["mean_leakage"], abs=1e-12)
+        assert got["reward_pp"] == pytest.approx(row["pp"]["mean_reward"], abs=1e-12)
+    # expected reward of one episode, written out: 1 - β at a pull, else max_j (P^Δ)[s_last, j]
+    cfg = Config(Setting(), policy="mpi", n_steps=40)
+    src, _ = bob_for(cfg)
+    ep = simulate_config(cfg, np.random.default_rng(0))
+    P = src.matrix_powers(10)
+    want, last = [], 0
+    for n in range(40):
+        if ep.pulls[n]:
+            last = n
+            want.append(0.0)  # β = 1
+        else:
+            want.append(P[n - last][ep.states[last]].max())
+    got = fx._episode_metrics(ep, P, 1.0)["reward_expected"]
+    assert got == pytest.approx(np.mean(want), abs=1e-12)
+    perfect = {"fig3": dict(fx.PAPER["fig3"]), "grid": dict(fx.PAPER["grid"]),
+               "fig7": {d: dict(v) for d, v in fx.PAPER["fig7"].items()}}
+    assert fx.scores(perfect) == {"fig3": 0.0, "fig7": 0.0, "grid": 0.0, "overall": 0.0}
+    assert set(res.claims) == set(fx.CLAIMS) and set(res.best) >= {"overall", "fig7"}
