@@ -8,6 +8,8 @@
   strategy (the true optimum);
 * :mod:`~goeformal.game.double_oracle` — stationary equilibria at scale: double oracle with
   an exact MILP best response (no enumeration of Bob's ``T_max^|S|`` policies);
+* :mod:`~goeformal.game.posg`, :mod:`~goeformal.game.hsvi` — the discounted infinite game
+  with ``D = 0`` as a one-sided POSG, bounded by HSVI (:func:`solve_hsvi`);
 * :mod:`~goeformal.game.solve` — :func:`solve_equilibrium`, the one entry point.
 
 Benchmarks against the value and the scaling study are experiments, in
@@ -21,14 +23,18 @@ from goeformal.game.entropy import *  # noqa: F403
 from goeformal.game.entropy import __all__ as _entropy_all
 from goeformal.game.history import *  # noqa: F403
 from goeformal.game.history import __all__ as _history_all
+from goeformal.game.hsvi import *  # noqa: F403
+from goeformal.game.hsvi import __all__ as _hsvi_all
 from goeformal.game.lp import *  # noqa: F403
 from goeformal.game.lp import __all__ as _lp_all
 from goeformal.game.model import *  # noqa: F403
 from goeformal.game.model import __all__ as _model_all
+from goeformal.game.posg import *  # noqa: F403
+from goeformal.game.posg import __all__ as _posg_all
 from goeformal.game.sequence import *  # noqa: F403
 from goeformal.game.sequence import __all__ as _sequence_all
 from goeformal.game.solve import *  # noqa: F403
 from goeformal.game.solve import __all__ as _solve_all
 
 __all__ = [*_model_all, *_lp_all, *_entropy_all, *_history_all, *_sequence_all, *_solve_all,
-           *_double_oracle_all]
+           *_double_oracle_all, *_posg_all, *_hsvi_all]

@@ -1,0 +1,305 @@
+"""The discounted infinite-horizon timing game with ``D = 0`` as a one-sided POSG.
+
+The paper (Sec. III-B) calls Bob against Eve a zero-sum one-sided partially observable
+stochastic game (Horák, Bošanský, Kovařík & Kiekintveld, AIJ 2023). With ``D = 0``, Eve
+scored by her correct guesses and a discount ``γ < 1`` it is exactly one
+(``docs/game.md`` §8, ``proofs/posg.md``):
+
+* **state** ``(s, Δ)``: ``s`` the last state Bob received, ``Δ ∈ 1..T_max`` the age at the
+  current step ``t ≥ 1`` before Bob decides. Bob knows it; Eve knows ``Δ`` (she sees every
+  pull) and holds a belief ``b`` over ``s``;
+* **stage** ``t``: Bob waits or pulls (forced at ``Δ = T_max``); simultaneously Eve guesses
+  ``s(t - 1)``, whose law given Bob's information is ``(P^{Δ-1})[s, ·]`` — her guess of
+  ``s(t - 1)`` is made after she saw ``y(t - 1)``, so it is scored one stage late;
+* **payoff** to Bob of stage ``t`` (weight ``γ^{t-1}``):
+  ``ρ = γ r(s, Δ, a) - ε (P^{Δ-1})[s, g]``, with ``r = 1 - β`` at a pull and the MAP
+  reward ``m(s, Δ) = max_j (P^Δ)[s, j]`` when waiting (eq. effective_reward);
+* **transition**: wait ``(s, Δ) -> (s, Δ + 1)``; pull ``(s, Δ) -> (s', 1)`` with
+  ``s' ~ (P^Δ)[s, ·]``; Eve observes which.
+
+Step 0 is a pull, scored ``1 - β``; the game starts at stage 1 in ``(s(0), 1)`` with Eve's
+belief ``μ0``. So Bob's discounted payoff is ``(1 - β) + Σ_{k≥0} γ^k ρ_{k+1}``: the
+finite game's ``Σ_t γ^t [r(t) - ε [g_t = s(t)]]`` with ``D = 0`` over an infinite horizon.
+
+Eve's guess only moves the current payoff, so her best guess is her MAP of
+``b P^{Δ-1}``, and Bob's value ``W(Δ, b)`` (concave in ``b``) satisfies
+
+    W(Δ, b) = -ε max_g (b P^{Δ-1})_g + max_{p + w = b, p, w ≥ 0}
+              γ [(1 - β) Σ p + m_Δ·w] + γ [W̃(Δ + 1, w) + W̃(1, p P^Δ)],
+
+with ``p(s) = b(s) Pr(pull | s)``, ``w = 0`` at ``Δ = T_max`` and ``W̃(Δ, u) = |u| W(Δ, u/|u|)``
+(the perspective). :mod:`goeformal.game.hsvi` bounds ``W`` from both sides.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import KW_ONLY, dataclass
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from goeformal._validation import _as_float_array, check_int, check_real, check_type
+from goeformal.chains import MarkovSource
+from goeformal.errors import InvalidArgument
+from goeformal.game.model import TimingGame
+from goeformal.scheduling import TimingPolicy
+
+__all__ = ["TimingPOSG", "informed_eve_values", "periodic_values", "policy_pull_table"]
+
+#: Value iteration sweeps for the initial bounds stop when the sup change is below this.
+VI_TOL = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class TimingPOSG:
+    """The one-sided POSG of the discounted timing game with ``D = 0`` (module docstring).
+
+    Every parameter after ``source`` is keyword-only.
+
+    Parameters
+    ----------
+    source : MarkovSource
+        The chain ``(P, μ0)``.
+    gamma : float
+        Discount ``γ ∈ (0, 1)``.
+    beta, epsilon : float
+        Pull cost ``β ≥ 0`` and Eve's weight ``ε ≥ 0`` (as in :class:`TimingGame`).
+    t_max : int
+        ``T_max ≥ 1``.
+
+    Examples
+    --------
+    >>> g = TimingPOSG(MarkovSource([[0.9, 0.1], [0.3, 0.7]]), gamma=0.9, beta=0.5,
+    ...                epsilon=1.0, t_max=2)
+    >>> g.n_states, g.offset, round(g.payoff_range, 6)
+    (2, 0.5, 19.0)
+    """
+
+    source: MarkovSource
+    _: KW_ONLY
+    gamma: float
+    beta: float
+    epsilon: float
+    t_max: int
+
+    def __post_init__(self) -> None:
+        check_type(self.source, "source", MarkovSource)
+        object.__setattr__(self, "gamma", check_real(
+            self.gamma, "gamma", low=0.0, high=1.0, low_open=True, high_open=True))
+        object.__setattr__(self, "beta", check_real(self.beta, "beta", low=0.0))
+        object.__setattr__(self, "epsilon", check_real(self.epsilon, "epsilon", low=0.0))
+        object.__setattr__(self, "t_max", check_int(self.t_max, "t_max", low=1))
+
+    @classmethod
+    def from_game(cls, game: TimingGame, *, gamma: float | None = None) -> TimingPOSG:
+        """The POSG of a :class:`TimingGame` with ``D = 0`` (its horizon is dropped).
+
+        ``gamma`` defaults to the game's ``discount``, which must then be ``< 1``; if both
+        are given and the discount is not 1 they must agree.
+        """
+        check_type(game, "game", TimingGame)
+        if game.D != 0:
+            raise InvalidArgument("game", f"the one-sided POSG needs D = 0, got D={game.D} "
+                                  "(docs/game.md §8 says what D > 0 would need)")
+        if gamma is None:
+            if game.discount == 1.0:
+                raise InvalidArgument("gamma", "gamma is required when the game is "
+                                      "undiscounted (discount=1)")
+            gamma = game.discount
+        gamma = check_real(gamma, "gamma", low=0.0, high=1.0, low_open=True, high_open=True)
+        if game.discount != 1.0 and game.discount != gamma:
+            raise InvalidArgument("gamma", f"gamma={gamma} differs from the game's "
+                                  f"discount={game.discount}")
+        return cls(game.source, gamma=gamma, beta=game.beta, epsilon=game.epsilon,
+                   t_max=game.t_max)
+
+    def truncation(self, horizon: int) -> TimingGame:
+        """The finite :class:`TimingGame` of the first ``horizon`` steps (``D = 0``,
+        ``discount = γ``): its value is within :meth:`tail_bound` of this game's."""
+        return TimingGame(self.source, horizon=horizon, D=0, beta=self.beta,
+                          epsilon=self.epsilon, t_max=self.t_max, discount=self.gamma)
+
+    @property
+    def n_states(self) -> int:
+        return self.source.n_states
+
+    @property
+    def offset(self) -> float:
+        """``1 - β``: the payoff of step 0 (a pull), outside the stages."""
+        return 1.0 - self.beta
+
+    @cached_property
+    def powers(self) -> NDArray[np.float64]:
+        """``[P^0, ..., P^T_max]``, shape ``(T_max + 1, S, S)``."""
+        return self.source.matrix_powers(self.t_max)
+
+    @cached_property
+    def map_reward(self) -> NDArray[np.float64]:
+        """``m[Δ - 1, s] = max_j (P^Δ)[s, j]``, Bob's reward of waiting at age ``Δ``."""
+        out = self.powers[1:].max(axis=2)
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def guess_hit(self) -> NDArray[np.float64]:
+        """``G[Δ - 1] = P^{Δ - 1}``: ``G[Δ - 1][s, g]`` is the probability that Eve's guess
+        ``g`` of ``s(t - 1)`` is right in state ``(s, Δ)``."""
+        out = self.powers[: self.t_max]
+        return out
+
+    @cached_property
+    def stage_bounds(self) -> tuple[float, float]:
+        """``(ρ_min, ρ_max)``: the range of one stage's payoff."""
+        r = np.concatenate([[self.offset], self.map_reward.ravel()])
+        lo = self.gamma * float(r.min()) - self.epsilon
+        hi = self.gamma * float(r.max())
+        return lo, hi
+
+    @property
+    def payoff_range(self) -> float:
+        """``(ρ_max - ρ_min) / (1 - γ)``: the width of every stage value's range, the
+        scale of the target gap (``gap <= 1 %`` of it)."""
+        lo, hi = self.stage_bounds
+        return (hi - lo) / (1.0 - self.gamma)
+
+    def tail_bound(self, horizon: int) -> float:
+        """``γ^N M / (1 - γ)``, ``M = max(|1 - β|, 1) + ε`` the largest ``|payoff|`` of a
+        step: ``|value - value of the N-step truncation| <= tail_bound(N)``."""
+        horizon = check_int(horizon, "horizon", low=1)
+        M = max(abs(self.offset), 1.0) + self.epsilon
+        return self.gamma**horizon * M / (1.0 - self.gamma)
+
+    @property
+    def initial_belief(self) -> NDArray[np.float64]:
+        """``μ0``: Eve's belief over ``s(0)`` at stage 1 (``Δ = 1``)."""
+        return np.asarray(self.source.mu0, dtype=float)
+
+    def guess_value(self, delta: int, belief: NDArray[np.float64]) -> tuple[float, int]:
+        """``(max_g (b P^{Δ-1})_g, argmax)``: Eve's MAP hit probability (unnormalised ``b``
+        allowed) and her guess (lowest index on ties)."""
+        hit = belief @ self.guess_hit[delta - 1]
+        g = int(np.argmax(hit))
+        return float(hit[g]), g
+
+    def check_belief(self, belief: ArrayLike, name: str = "belief") -> NDArray[np.float64]:
+        b = _as_float_array(belief, name)
+        if b.shape != (self.n_states,) or np.any(b < -1e-12) or abs(b.sum() - 1.0) > 1e-9:
+            raise InvalidArgument(name, f"{name} must be a probability vector of length "
+                                  f"{self.n_states}")
+        return np.clip(b, 0.0, None) / np.clip(b, 0.0, None).sum()
+
+
+def policy_pull_table(posg: TimingPOSG, sigma: ArrayLike | TimingPolicy) -> NDArray[np.bool_]:
+    """``pull[Δ - 1, s] = [Δ = σ(s)]``: the stage decisions of a stationary timing policy
+    (eq. timing_policy) in the POSG, shape ``(T_max, S)``."""
+    sig = np.asarray(sigma.sigma if isinstance(sigma, TimingPolicy) else sigma)
+    if sig.shape != (posg.n_states,) or (sig.dtype.kind not in "iu" and not np.all(
+            np.mod(sig, 1) == 0)):
+        raise InvalidArgument("sigma", f"sigma must hold {posg.n_states} integer intervals")
+    sig = sig.astype(np.int64)
+    if sig.min() < 1 or sig.max() > posg.t_max:
+        raise InvalidArgument("sigma", f"sigma: intervals must lie in 1..t_max={posg.t_max}")
+    return np.arange(1, posg.t_max + 1)[:, None] == sig[None, :]
+
+
+def informed_eve_values(
+    posg: TimingPOSG, penalty: NDArray[np.float64], pull: NDArray[np.bool_] | None = None,
+    *, from_above: bool = False, with_policy: bool = False,
+) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Bob's value ``V[Δ - 1, s]`` of the MDP in which Eve's stage term is the fixed
+    ``-ε penalty[Δ - 1, s]`` (``penalty`` of shape ``(..., T_max, S)``, broadcast over
+    leading axes): Bob maximises (or, with ``pull``, follows the stationary decisions
+    ``pull[Δ - 1, s]``).
+
+    Value iteration, exact to :data:`VI_TOL` per sweep: with ``from_above=True`` it starts
+    from ``ρ_max / (1 - γ)`` and every iterate is an upper bound on the value (the
+    Bellman operator is monotone and the start is above it); otherwise Bob's greedy policy
+    (or ``pull``) is evaluated exactly by a linear solve, a lower bound (the value of a
+    policy). Used for the initial bounds of :mod:`goeformal.game.hsvi`. With
+    ``with_policy`` (lower bound only) also returns the decisions ``pull[..., Δ - 1, s]``.
+    """
+    T, S, g = posg.t_max, posg.n_states, posg.gamma
+    pen = np.asarray(penalty, dtype=float)
+    lead = pen.shape[:-2]
+    rw = g * posg.map_reward  # (T, S), unused at Δ = T
+    rp = g * posg.offset
+    Q = posg.powers[1:]  # Q[Δ - 1] = P^Δ
+
+    def backup(V: NDArray) -> tuple[NDArray, NDArray]:
+        wait = np.full((*lead, T, S), -np.inf)
+        wait[..., :-1, :] = rw[:-1] + g * V[..., 1:, :]
+        pv = np.einsum("dsj,...j->...ds", Q, V[..., 0, :])
+        pullv = rp + g * pv
+        choose = pullv > wait if pull is None else np.broadcast_to(pull, wait.shape).copy()
+        choose[..., -1, :] = True  # the pull is forced at Δ = T_max
+        return -posg.epsilon * pen + np.where(choose, pullv, wait), choose
+
+    lo, hi = posg.stage_bounds
+    if from_above:
+        V = np.full((*lead, T, S), hi / (1.0 - g))
+        while True:
+            new, _ = backup(V)
+            new = np.minimum(new, V)
+            if np.max(V - new) <= VI_TOL:
+                return new
+            V = new
+    V = np.full((*lead, T, S), lo / (1.0 - g))
+    for _ in range(100_000):
+        new, choose = backup(V)
+        if np.max(np.abs(new - V)) <= VI_TOL:
+            break
+        V = new
+    # exact evaluation of the (greedy or given) decisions: V = c + γ M V on (Δ, s)
+    _, choose = backup(V)
+    n = T * S
+    out = np.empty((*lead, T, S))
+    for idx in np.ndindex(*lead) if lead else [()]:
+        ch = choose[idx]
+        M = np.zeros((n, n))
+        c = -posg.epsilon * pen[idx].ravel().copy()
+        for d in range(T):
+            for s in range(S):
+                i = d * S + s
+                if ch[d, s]:
+                    c[i] += rp
+                    M[i, 0:S] = g * Q[d, s]
+                else:
+                    c[i] += rw[d, s]
+                    M[i, (d + 1) * S + s] = g
+        out[idx] = np.linalg.solve(np.eye(n) - M, c).reshape(T, S)
+    return (out, choose) if with_policy else out
+
+
+def periodic_values(posg: TimingPOSG, delta: int, beliefs: ArrayLike) -> NDArray[np.float64]:
+    """Lower bounds on what periodic polling guarantees from age ``Δ = delta`` and Eve's
+    belief ``b`` (rows of ``beliefs``): ``out[i, T - 1]`` for the period ``T = 1..T_max``
+    (pull as soon as ``Δ >= T``, then every ``T`` steps), stage values without the step-0
+    offset.
+
+    The pulls do not depend on the state, so Eve learns nothing from them: her belief
+    about the last received state moves blind, ``b -> b P^Δ`` at each pull, and she guesses
+    its MAP. The series is summed until its tail is below ``1e-12`` and the tail bound is
+    subtracted, so each entry is a valid lower bound (exact to ``1e-12``).
+    """
+    T, S, g = posg.t_max, posg.n_states, posg.gamma
+    delta = check_int(delta, "delta", low=1, high=T)
+    start = np.array(beliefs, dtype=float).reshape(-1, S)
+    lo, hi = posg.stage_bounds
+    big = max(abs(lo), abs(hi))
+    K = math.ceil(math.log(1e-12 * (1 - g) / big) / math.log(g)) + 1
+    hitm, Q, mr = posg.guess_hit, posg.powers, posg.map_reward
+    out = np.zeros((start.shape[0], T))
+    for period in range(1, T + 1):  # the age sequence is the same for every row
+        e, age, acc = start.copy(), delta, np.zeros(start.shape[0])
+        for k in range(K):
+            hit = (e @ hitm[age - 1]).max(axis=1)
+            if age >= period:
+                acc += g**k * (g * posg.offset - posg.epsilon * hit)
+                e, age = e @ Q[age], 1
+            else:
+                acc += g**k * (g * (e @ mr[age - 1]) - posg.epsilon * hit)
+                age += 1
+        out[:, period - 1] = acc
+    return out - g**K * big / (1 - g)

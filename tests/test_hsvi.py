@@ -1,0 +1,191 @@
+"""HSVI for the one-sided POSG of the discounted timing game (issue 17).
+
+Oracles (none calls ``goeformal.game.hsvi`` or ``goeformal.game.posg``):
+
+* the sequence-form value of the ``N``-step truncation (``solve_equilibrium(game,
+  bob="history")`` on ``TimingGame(..., D=0, discount=γ)``, itself checked against a
+  brute-force enumeration in ``tests/test_discount.py``), widened by the tail bound
+  ``γ^N M / (1 - γ)``, ``M = max(|1 - β|, 1) + ε``;
+* for a stationary ``σ``: ``evaluate_history_dependent`` on the truncation (its own
+  enumeration of received-state histories); for periodic polling: Eve's blind belief
+  ``μ0 P^t``, summed here;
+* for Bob's HSVI strategy: a forward pass over every pull pattern of the first ``N``
+  steps written here, in the finite game's own convention (Eve guesses ``s(t)`` after
+  seeing ``y(t)``), with Eve's exact MAP response.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from goeformal.chains import MarkovSource, random_ergodic
+from goeformal.errors import InvalidArgument
+from goeformal.game import (
+    TimingGame,
+    evaluate_history_dependent,
+    evaluate_policy_hsvi,
+    solve_equilibrium,
+    solve_hsvi,
+    stationary_chooser,
+)
+
+LP_SLACK = 1e-7  # the stage LPs' feasibility tolerance, summed over a run
+
+
+def _tail(game: TimingGame, gamma: float, N: int) -> float:
+    return gamma**N * (max(abs(1 - game.beta), 1.0) + game.epsilon) / (1 - gamma)
+
+
+def _game(seed: int, *, horizon: int = 10, gamma: float = 0.5) -> TimingGame:
+    """A random tiny game; Eve's weight is small enough that leaking can pay (the seeds
+    below are games where HSVI's stage-LP points beat periodic polling)."""
+    rng = np.random.default_rng(seed)
+    n, t_max = int(rng.integers(2, 4)), int(rng.integers(2, 4))
+    src = MarkovSource(random_ergodic(n, rng), mu0=rng.dirichlet(np.ones(n)))
+    return TimingGame(src, horizon=horizon, D=0, beta=float(rng.uniform(0.1, 1.0)),
+                      epsilon=float(rng.uniform(0.01, 0.2)), t_max=t_max, discount=gamma)
+
+
+CASES = [(23, 11, 0.5), (16, 8, 0.4), (39, 8, 0.4), (0, 10, 0.5)]
+
+
+@pytest.mark.parametrize(("seed", "N", "gamma"), CASES)
+def test_bounds_bracket_the_truncated_value(seed, N, gamma) -> None:
+    game = _game(seed, horizon=N, gamma=gamma)
+    res = solve_hsvi(game, target_gap=1e-3, time_limit=60)
+    assert res.success and res.gap <= 1e-3
+    eq = solve_equilibrium(game, bob="history")
+    assert eq.success
+    tail = _tail(game, gamma, N)
+    assert res.lower - tail - LP_SLACK <= eq.value <= res.upper + tail + LP_SLACK
+    # the bracket is informative: the tail is small next to the payoff scale
+    assert tail < 0.05 * res.payoff_range
+
+
+def test_gap_shrinks_with_the_target() -> None:
+    game = _game(16, horizon=1, gamma=0.7)
+    gaps = []
+    for target in (0.3, 0.03, 0.003):
+        res = solve_hsvi(game, target_gap=target, time_limit=120)
+        assert res.success, res.message
+        assert res.gap <= target
+        gaps.append(res.gap)
+        # the trace is monotone: the lower bound never falls, the upper never rises
+        assert np.all(np.diff(res.trace[:, 1]) >= 0)
+        assert np.all(np.diff(res.trace[:, 2]) <= 0)
+    assert gaps[2] <= gaps[1] <= gaps[0]
+    assert gaps[0] > 0.003  # the coarse target did stop early
+
+
+def _pp_value(game: TimingGame, gamma: float, T: int, steps: int = 400) -> float:
+    """Periodic polling against Eve: her belief is blind, ``μ0 P^t``."""
+    P = np.asarray(game.source.P, float)
+    law = np.asarray(game.source.mu0, float)
+    last = law.copy()
+    total = 0.0
+    for t in range(steps):
+        age = t % T
+        if age == 0:
+            if t:
+                last = last @ np.linalg.matrix_power(P, T)
+            r = 1 - game.beta
+        else:
+            r = float(sum(last[s] * np.linalg.matrix_power(P, age)[s].max()
+                          for s in range(len(law))))
+        total += gamma**t * (r - game.epsilon * law.max())
+        law = law @ P
+    return total
+
+
+@pytest.mark.parametrize("seed", [16, 23, 39])
+def test_fixed_policies_bracket_their_exact_guarantees(seed) -> None:
+    gamma, N = 0.5, 11
+    game = _game(seed, horizon=N, gamma=gamma)
+    n, t_max = game.n_states, game.t_max
+    tail = _tail(game, gamma, N)
+    for T in range(1, t_max + 1):
+        res = evaluate_policy_hsvi(game, np.full(n, T), target_gap=1e-6, time_limit=60)
+        assert res.lower - 1e-9 <= _pp_value(game, gamma, T) <= res.upper + 1e-9
+    rng = np.random.default_rng(seed)
+    sigma = rng.integers(1, t_max + 1, size=n)
+    res = evaluate_policy_hsvi(game, sigma, target_gap=1e-4, time_limit=60)
+    assert res.success
+    ev = evaluate_history_dependent(game, stationary_chooser(sigma))
+    assert res.lower - tail - LP_SLACK <= ev.guaranteed_payoff <= res.upper + tail + LP_SLACK
+
+
+def _strategy_guarantee(res, game: TimingGame, N: int) -> float:
+    """What HSVI's Bob controller earns in the first ``N`` steps against Eve's exact MAP
+    response, by a forward pass over every pull pattern (finite game's convention)."""
+    strat = res.strategy
+    P = np.asarray(game.source.P, float)
+    powers = [np.linalg.matrix_power(P, k) for k in range(game.t_max + 1)]
+    mu0 = np.asarray(game.source.mu0, float)
+    gamma, eps = res.posg.gamma, game.epsilon
+    total = (1 - game.beta) - eps * mu0.max()  # step 0: a pull, Eve's prior guess
+    groups: dict = {(): {}}
+    for s in range(len(mu0)):
+        for node, q in strat.start(s):
+            key = (node, s, 1)
+            groups[()][key] = groups[()].get(key, 0.0) + mu0[s] * q
+    for t in range(1, N):
+        new: dict = {}
+        for pattern, entries in groups.items():
+            hits = {False: np.zeros(len(mu0)), True: np.zeros(len(mu0))}
+            for (node, s, age), w in entries.items():
+                pull = strat.pull_probability(node, s) if age < game.t_max else 1.0
+                law = powers[age][s]
+                if pull < 1:
+                    total += gamma**t * w * (1 - pull) * law.max()
+                    hits[False] += w * (1 - pull) * law
+                    grp = new.setdefault((*pattern, 0), {})
+                    for nxt, q in strat.successors(node, s, False, s):
+                        key = (nxt, s, age + 1)
+                        grp[key] = grp.get(key, 0.0) + w * (1 - pull) * q
+                if pull > 0:
+                    total += gamma**t * w * pull * (1 - game.beta)
+                    hits[True] += w * pull * law
+                    grp = new.setdefault((*pattern, 1), {})
+                    for s2 in np.flatnonzero(law > 0):
+                        for nxt, q in strat.successors(node, s, True, int(s2)):
+                            key = (nxt, int(s2), 1)
+                            grp[key] = grp.get(key, 0.0) + w * pull * law[s2] * q
+            total -= gamma**t * eps * (hits[False].max() + hits[True].max())
+        groups = new
+    return total
+
+
+@pytest.mark.parametrize(("seed", "N"), [(23, 10), (16, 8)])
+def test_bob_strategy_guarantees_the_lower_bound(seed, N) -> None:
+    gamma = 0.5
+    game = _game(seed, horizon=N, gamma=gamma)
+    res = solve_hsvi(game, target_gap=1e-3, time_limit=60)
+    kinds = {b[0] for per_age in res.strategy.backing for b in per_age}
+    assert "lp" in kinds  # the controller does use stage-LP nodes here
+    got = _strategy_guarantee(res, game, N)
+    assert got >= res.lower - _tail(game, gamma, N) - LP_SLACK
+    assert got <= res.upper + _tail(game, gamma, N) + LP_SLACK
+
+
+def test_bad_input_names_the_argument() -> None:
+    game = _game(23)
+    undiscounted = TimingGame(game.source, horizon=3, D=0, beta=0.5, epsilon=0.5, t_max=3)
+    delayed = TimingGame(game.source, horizon=3, D=1, beta=0.5, epsilon=0.5, t_max=3)
+    cases = [
+        (dict(game=game, target_gap=0.0, time_limit=1), "target_gap"),
+        (dict(game=game, target_gap=0.1, time_limit=-1), "time_limit"),
+        (dict(game=game, gamma=0.9, target_gap=0.1, time_limit=1), "gamma"),
+        (dict(game=undiscounted, target_gap=0.1, time_limit=1), "gamma"),
+        (dict(game=undiscounted, gamma=1.0, target_gap=0.1, time_limit=1), "gamma"),
+        (dict(game=delayed, gamma=0.5, target_gap=0.1, time_limit=1), "game"),
+        (dict(game="game", gamma=0.5, target_gap=0.1, time_limit=1), "game"),
+    ]
+    for kwargs, name in cases:
+        g = kwargs.pop("game")
+        with pytest.raises(InvalidArgument) as err:
+            solve_hsvi(g, **kwargs)
+        assert err.value.argument == name
+    with pytest.raises(InvalidArgument) as err:
+        evaluate_policy_hsvi(game, [1, 9], target_gap=0.1, time_limit=1)
+    assert err.value.argument == "sigma"
