@@ -189,3 +189,26 @@ def test_bad_input_names_the_argument() -> None:
     with pytest.raises(InvalidArgument) as err:
         evaluate_policy_hsvi(game, [1, 9], target_gap=0.1, time_limit=1)
     assert err.value.argument == "sigma"
+
+
+def test_cli_infinite_json_is_clean() -> None:
+    """``goeformal game --infinite --json`` prints one JSON object with the bounds and the
+    schedulers' guarantees, the bounds bracketing MPI's and PP's (Bob's value is at least
+    what either guarantees)."""
+    import json
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [sys.executable, "-m", "goeformal.cli", "game", "--infinite", "--states", "3",
+         "--tmax", "3", "--gamma", "0.5", "--epsilon", "0.1", "--beta", "0.5",
+         "--target-gap", "0.01", "--time-limit", "30", "--json"],
+        capture_output=True, text=True, check=True,
+    )
+    out = json.loads(res.stdout)
+    for key in ("lower", "upper", "gap", "seconds", "mpi", "pp", "ade", "trace"):
+        assert key in out
+    assert out["gap"] <= 0.01 and out["success"]
+    assert out["pp"]["value"] <= out["upper"] + LP_SLACK
+    assert out["mpi"]["lower"] <= out["upper"] + LP_SLACK
+    assert np.isfinite(out["ade"]["estimate"])

@@ -47,6 +47,11 @@ def game(
     l_min: Annotated[float, typer.Option(help="ADE's L_min.")] = 0.4,
     l_max: Annotated[float, typer.Option(help="ADE's L_max.")] = 0.6,
     eve: EveArg = EveOpt.naive, json_out: Json = False,
+    infinite: Annotated[bool, typer.Option(help="The discounted infinite game (D = 0) by "
+                        "HSVI; --gamma is then its discount (MPI's σ keeps γ = 0.99).")] = False,
+    target_gap: Annotated[float | None, typer.Option(help="HSVI's target gap (default 1 % "
+                          "of the payoff range).")] = None,
+    time_limit: Annotated[float, typer.Option(help="HSVI's time limit [s].")] = 600.0,
 ) -> None:
     """Exact equilibrium of the finite Bob–Eve game over Bob's history-dependent (or stationary)
     strategies; the price of stationarity; gaps of MPI, PP, best pure σ, ADE (docs/game.md)."""
@@ -54,6 +59,17 @@ def game(
     from goeformal.studies.game import game_report
 
     src = common.source(states, theta, theta_reading, chain)
+    if infinite:
+        from goeformal.studies.infinite import infinite_game
+
+        with common.progress(not json_out, "HSVI [s]") as bar:
+            report = None if bar is None else (
+                lambda k, sec, lo, up: bar(min(int(sec), int(time_limit)), int(time_limit)))
+            out = infinite_game(src, gamma=gamma, beta=beta, epsilon=epsilon, t_max=tmax,
+                                target_gap=target_gap, time_limit=time_limit, l_min=l_min,
+                                l_max=l_max, progress=report, trace=json_out)
+        common.emit(out, json_out)
+        return
     g = TimingGame(src, horizon=horizon, D=D, beta=beta, epsilon=epsilon, t_max=tmax)
     common.emit(game_report(g, gamma=gamma, l_min=l_min, l_max=l_max, eve=eve.value,
                             bob=None if bob is None else bob.value, method=method.value,

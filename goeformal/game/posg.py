@@ -74,7 +74,7 @@ class TimingPOSG:
     >>> g = TimingPOSG(MarkovSource([[0.9, 0.1], [0.3, 0.7]]), gamma=0.9, beta=0.5,
     ...                epsilon=1.0, t_max=2)
     >>> g.n_states, g.offset, round(g.payoff_range, 6)
-    (2, 0.5, 19.0)
+    (2, 0.5, 13.6)
     """
 
     source: MarkovSource

@@ -1,0 +1,166 @@
+"""The paper's game itself: the discounted infinite-horizon game with ``D = 0``, solved by
+HSVI (:func:`goeformal.game.solve_hsvi`), with the paper's schedulers on the same scale.
+
+:func:`infinite_game` returns, JSON-ready, HSVI's certified bounds on the value and what
+MPI's ``σ``, the best periodic polling and ADE guarantee against Eve's best response in
+the same discounted game (``docs/game.md`` §8):
+
+* **MPI's σ**: certified bounds (:func:`goeformal.game.evaluate_policy_hsvi`; with Bob
+  fixed, Eve's problem is a POMDP whose actions move no belief);
+* **PP**: exact (to ``1e-12``): the pulls carry no information, Eve's belief moves blind
+  (:func:`goeformal.game.periodic_values`); the best period for this discounted game;
+* **ADE** (``eve="aware"``, so Eve's tracker is the exact filter of ADE's pulls):
+  a Monte Carlo *estimate* with its standard error — episodes of the exact per-step
+  posterior ``φ_E(n; 0)``, Eve's MAP hit probability ``max φ`` and Bob's expected reward,
+  discounted and cut where ``γ^K`` is below ``1e-9``. Not certified: ADE's public state
+  (its mode and Eve's filter) has no finite representation the POSG bounds could use.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from goeformal._validation import check_int, check_real, check_type
+from goeformal.chains import MarkovSource, sample_path
+from goeformal.countermeasures import ADE, BobController
+from goeformal.eavesdropping import track
+from goeformal.game import (
+    HSVIResult,
+    Progress,
+    TimingPOSG,
+    evaluate_policy_hsvi,
+    periodic_values,
+    solve_hsvi,
+)
+from goeformal.scheduling import DEFAULT_GAMMA, SchedulingProblem, schedule_baselines
+
+__all__ = ["DEFAULT_RELATIVE_GAP", "ade_estimate", "infinite_game"]
+
+#: Default target gap: this fraction of the payoff range ``(ρ_max - ρ_min) / (1 - γ)``.
+DEFAULT_RELATIVE_GAP = 0.01
+
+
+def ade_estimate(
+    posg: TimingPOSG, ade: ADE, *, episodes: int, seed: int
+) -> dict[str, float | int]:
+    """Monte Carlo estimate of ADE's discounted payoff against Eve's best response (module
+    docstring): ``{"estimate", "stderr", "episodes", "steps"}``. Episode ``e`` uses
+    ``default_rng([seed, e])``."""
+    check_type(posg, "posg", TimingPOSG)
+    check_type(ade, "ade", ADE)
+    episodes = check_int(episodes, "episodes", low=2)
+    g, S = posg.gamma, posg.n_states
+    K = max(1, math.ceil(math.log(1e-9) / math.log(g)))
+    mapr = posg.map_reward  # (T, S)
+    weights = g ** np.arange(K)
+    totals = np.empty(episodes)
+    for e in range(episodes):
+        rng = np.random.default_rng([seed, e])
+        x = sample_path(posg.source, K, rng)
+        controller = BobController(posg.source, ade, None)
+        tracker = controller.tracker
+        assert tracker is not None
+        hit = np.empty(K)
+        pulls = np.zeros(K, dtype=bool)
+        for n, tr in enumerate(track(tracker, controller.pulls(x))):
+            hit[n] = float(tr.beliefs()[0].max())
+            pulls[n] = tr.last_pull == n
+            if n == K - 1:
+                break
+        steps = np.arange(K)
+        last = np.maximum.accumulate(np.where(pulls, steps, 0))
+        age = steps - last
+        reward = np.where(pulls, posg.offset,
+                          mapr[np.clip(age, 1, posg.t_max) - 1, x[last]])
+        totals[e] = float(weights @ (reward - posg.epsilon * hit))
+    del S
+    return {"estimate": float(totals.mean()),
+            "stderr": float(totals.std(ddof=1) / math.sqrt(episodes)),
+            "episodes": episodes, "steps": K}
+
+
+def _bounds(res: HSVIResult) -> dict[str, Any]:
+    return {"lower": res.lower, "upper": res.upper, "gap": res.gap, "seconds": res.seconds,
+            "trials": res.trials, "status": res.status}
+
+
+def infinite_game(
+    source: MarkovSource,
+    *,
+    gamma: float,
+    beta: float,
+    epsilon: float,
+    t_max: int,
+    target_gap: float | None = None,
+    time_limit: float = 600.0,
+    policy_time_limit: float = 120.0,
+    mpi_gamma: float = DEFAULT_GAMMA,
+    l_min: float = 0.4,
+    l_max: float = 0.6,
+    ade_episodes: int = 200,
+    seed: int = 0,
+    progress: Progress | None = None,
+    trace: bool = True,
+) -> dict[str, Any]:
+    """HSVI's bounds on the discounted infinite game (``D = 0``) and the schedulers'
+    guarantees on the same scale (module docstring). JSON-ready.
+
+    Parameters
+    ----------
+    source : MarkovSource
+    gamma, beta, epsilon, t_max :
+        The game (``γ ∈ (0, 1)``).
+    target_gap : float, optional
+        HSVI's target gap (default :data:`DEFAULT_RELATIVE_GAP` of the payoff range).
+    time_limit : float
+        HSVI's time limit [s]; ``policy_time_limit`` that of MPI's evaluation.
+    mpi_gamma : float
+        The discount MPI's ``σ`` is computed with (the project's default 0.99, as in every
+        other benchmark).
+    l_min, l_max, ade_episodes, seed :
+        ADE's thresholds (aware Eve model, MPI's ``σ``, the long-run best PP period) and its
+        Monte Carlo estimate.
+    progress : callable, optional
+        HSVI's ``progress(trial, seconds, lower, upper)``.
+    trace : bool
+        Include HSVI's convergence trace ``[[seconds, lower, upper], ...]``.
+    """
+    posg = TimingPOSG(source, gamma=gamma, beta=beta, epsilon=epsilon, t_max=t_max)
+    if target_gap is None:
+        target_gap = DEFAULT_RELATIVE_GAP * posg.payoff_range
+    target_gap = check_real(target_gap, "target_gap", low=0.0, low_open=True)
+    policy_time_limit = check_real(policy_time_limit, "policy_time_limit", low=0.0,
+                                   low_open=True)
+    res = solve_hsvi(posg, target_gap=target_gap, time_limit=time_limit, progress=progress)
+    base = schedule_baselines(SchedulingProblem(source, beta=beta, t_max=t_max,
+                                                gamma=mpi_gamma))
+    sigma = base.sigma
+    mpi = evaluate_policy_hsvi(posg, sigma, target_gap=target_gap,
+                               time_limit=policy_time_limit)
+    pp_all = periodic_values(posg, 1, posg.initial_belief[None, :])[0] + posg.offset
+    best_T = int(np.argmax(pp_all)) + 1
+    ade = ADE(sigma, period=base.period, l_min=l_min, l_max=l_max, eve="aware")
+    ade_res = ade_estimate(posg, ade, episodes=ade_episodes, seed=seed)
+    out: dict[str, Any] = {
+        "game": {"n_states": posg.n_states, "gamma": gamma, "beta": beta, "epsilon": epsilon,
+                 "t_max": t_max, "D": 0},
+        "lower": res.lower, "upper": res.upper, "gap": res.gap, "seconds": res.seconds,
+        "success": res.success, "status": res.status, "message": res.message,
+        "trials": res.trials, "target_gap": target_gap, "payoff_range": posg.payoff_range,
+        "relative_gap": res.gap / posg.payoff_range,
+        "alpha_vectors": int(res.trace[-1, 3]), "points": int(res.trace[-1, 4]),
+        "mpi": {**_bounds(mpi), "sigma": [int(v) for v in sigma.sigma],
+                "mpi_gamma": mpi_gamma},
+        "pp": {"value": float(pp_all[best_T - 1]), "period": best_T,
+               "by_period": [float(v) for v in pp_all],
+               "long_run_period": base.period,
+               "long_run_value": float(pp_all[base.period - 1])},
+        "ade": {**ade_res, "l_min": l_min, "l_max": l_max, "eve": "aware",
+                "period": base.period},
+    }
+    if trace:
+        out["trace"] = [[float(a), float(b), float(c)] for a, b, c in res.trace[:, :3]]
+    return out
