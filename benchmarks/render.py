@@ -560,6 +560,11 @@ def render_markdown(rep: dict[str, Any], files: list[str]) -> str:
         from reproduce_speed import section
 
         L += [*section(rep["reproduce_speed"]), ""]
+    from double_oracle import load as double_oracle_result  # benchmarks/double_oracle.py
+    from double_oracle import section as double_oracle_section
+
+    if do := rep.get("double_oracle") or double_oracle_result():
+        L += [*double_oracle_section(do), ""]
     if rep.get("notes"):
         L += ["## Notes", "", *rep["notes"], ""]
     if pr:

@@ -49,7 +49,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reproduce-vs", default=None, metavar="COMMIT",
                     help="only time `reproduce` (quick and full) of COMMIT against this tree "
                          "(benchmarks/reproduce_speed.py), merged into the report")
+    ap.add_argument("--double-oracle", action="store_true",
+                    help="only run the double oracle's scaling benchmark "
+                         "(benchmarks/double_oracle.py), merged into the report")
     args = ap.parse_args(argv)
+    if args.double_oracle:
+        import double_oracle
+
+        return double_oracle.main((["--quick"] if args.quick else [])
+                                  + (["--out", str(args.out)] if args.out else []))
     if args.reproduce_vs is not None:
         import reproduce_speed
 
