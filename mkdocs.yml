@@ -67,8 +67,10 @@ nav:
           - goeformal.studies.episodes: api/studies/episodes.md
           - goeformal.studies.reproduce: api/studies/reproduce.md
           - goeformal.studies.game: api/studies/game.md
+          - goeformal.studies.infinite: api/studies/infinite.md
           - goeformal.studies.plots: api/studies/plots.md
           - goeformal.studies.reports: api/studies/reports.md
+          - goeformal.studies.forensics: api/studies/forensics.md
           - goeformal.studies.files: api/studies/files.md
       - goeformal.cli: api/cli.md
 

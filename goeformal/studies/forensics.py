@@ -38,7 +38,8 @@ from goeformal._validation import check_int
 from goeformal.errors import InvalidArgument
 from goeformal.studies import episodes as ex
 
-__all__ = ["CLAIMS", "PAPER", "Forensics", "Reading", "forensics", "reading_numbers"]
+__all__ = ["CLAIMS", "PAPER", "Forensics", "Reading", "ade_switch_study", "forensics",
+           "reading_numbers"]
 
 #: The paper's numbers (``shared/reference/paper_results.md``).
 PAPER: dict[str, Any] = {
@@ -347,3 +348,59 @@ def forensics(
                 "thetas": list(thetas), "betas": list(betas), "axes": {k: list(v) for k, v in
                                                                      ax.items()}}
     return Forensics(tuple(rows), best, claims, settings)
+
+
+def ade_switch_study(
+    base: ex.Setting | None = None, *, n_episodes: int = 10, n_steps: int = 200, seed: int = 0
+) -> dict[str, dict]:
+    """How often ADE switches, and why, for each prediction rule and Eve model at ``base``.
+
+    Per ``"<prediction>/<eve>"``: the mean number of switches to PP and back to σ per
+    episode, the share of steps in PP, and, at every pull made in PP mode, Bob's ``L_per``
+    (the prediction Alg. 1 compares with ``L_min``): its mean and the share below ``L_min``;
+    for the naive Eve also the share of PP intervals she cannot explain through ``σ`` (her
+    blind updates). Episodes draw from ``default_rng([seed, 4, e])`` (the Fig. 7 row D = 5's
+    ADE configuration index) so the numbers belong to the Fig. 7 episodes.
+    """
+    from goeformal.chains import sample_path
+    from goeformal.countermeasures import BobController, predict_leakage
+    from goeformal.eavesdropping import track
+
+    base = ex.Setting() if base is None else base
+    n_episodes = check_int(n_episodes, "n_episodes", low=1)
+    n_steps = check_int(n_steps, "n_steps", low=2)
+    out: dict[str, dict] = {}
+    for rule, eve in itertools.product(("interval", "pull"), ("naive", "aware")):
+        st = replace(base, prediction=rule, eve=eve)  # type: ignore[arg-type]
+        src, ade = ex.bob_for(ex.Config(st, policy="ade", n_steps=n_steps))
+        S, T = src.n_states, ade.period  # type: ignore[union-attr]
+        per_table = None if eve == "naive" else np.full((2, S), T)
+        ups, downs, periodic, l_per, blind = [], [], [], [], []
+        for e in range(n_episodes):
+            x = sample_path(src, n_steps, np.random.default_rng([seed, 4, e]))
+            bob = BobController(src, ade)
+            tracker = bob.tracker
+            assert tracker is not None
+            n_blind = len(tracker.blind_steps)
+            for tr in track(tracker, bob.pulls(x)):
+                if tr.last_pull == tr.n and bob.mode == 1:  # a pull made in PP mode
+                    l_per.append(predict_leakage(tr, T, per_table, rule=rule))
+            modes = np.array([0] + [m for _, m, _ in bob.decisions])
+            ups.append(int(np.sum(np.diff(modes) > 0)))
+            downs.append(int(np.sum(np.diff(modes) < 0)))
+            at = np.array([n for n, _, _ in bob.decisions] + [n_steps])
+            periodic.append(float(np.sum(np.diff(at) * modes[1:]) / n_steps))
+            blind.append(len(tracker.blind_steps) - n_blind)
+        lp = np.array(l_per)
+        pp_intervals = max(1, round(float(np.sum(periodic)) * n_steps / T))
+        out[f"{rule}/{eve}"] = {
+            "switches_to_periodic": float(np.mean(ups)),
+            "switches_to_goal": float(np.mean(downs)),
+            "periodic_share": float(np.mean(periodic)),
+            "pp_pulls": int(lp.size),
+            "l_per_mean": float(lp.mean()) if lp.size else math.nan,
+            "l_per_below_l_min": float(np.mean(lp < st.l_min)) if lp.size else math.nan,
+            "blind_updates_per_pp_interval": (float(np.sum(blind)) / pp_intervals
+                                              if eve == "naive" else 0.0),
+        }
+    return out
