@@ -6,8 +6,9 @@ handful enter an equilibrium's support. The double oracle (McMahan, Gordon & Blu
 2003) solves the game over a small *working set* of policies and adds best responses
 until neither player can improve (``proofs/double_oracle.md``):
 
-* **restricted master**: the compact LP over the working set (:func:`game_tables` with
-  ``policies=``, then :func:`solve_compact`) gives Bob's mixture ``x`` and Eve's
+* **restricted master**: the compact LP over the working set (:class:`EpigraphMaster`, one
+  highspy model warm-started by each new policy, whose exact tables come from
+  :func:`game_tables` with ``policies=``) gives Bob's mixture ``x`` and Eve's
   behavioural ``q``;
 * **Eve's side**: her best response to ``x`` is her MAP guess per information set, which
   the master's epigraph already contains; Bob's *guarantee* ``R·x − ε Σ max_s J_x`` is
@@ -71,6 +72,7 @@ __all__ = [
     "HISTORY_BOUND_MAX_SEQUENCES",
     "BestResponse",
     "DoubleOracleEquilibrium",
+    "EpigraphMaster",
     "PullGraph",
     "best_pure_policy",
     "payoff_scale",
@@ -662,20 +664,24 @@ def _check_initial(game: TimingGame, initial: ArrayLike | None) -> list[tuple[in
 MASTER_TOLERANCE = 1e-10
 
 
-class _Master:
-    """The restricted master: the compact LP over the working set, one highspy model
-    that each new policy (a column) warm-starts. Rows: the epigraph ``W x - u <= 0`` over
-    every reachable observation (``graph.observations``, so a policy reaching a new
-    pattern only adds a column), and ``Σ x = 1``."""
+class EpigraphMaster:
+    """A restricted compact LP over columns added one at a time, in one highspy model that
+    each new column warm-starts: ``max Σ_c x_c R_c − ε Σ_i u_i`` s.t.
+    ``Σ_c x_c J_c[i, s] ≤ u_i`` for every row ``(i, s)`` and ``Σ_c x_c = 1``
+    (``proofs/compact_lp.md``). A column is a pure strategy of Bob: a stationary ``σ``
+    here, or a pure plan of Bob's tree (the column generation of
+    :mod:`goeformal.game.sequence` builds the same model), given by its reward ``R_c`` and
+    its joint ``J_c`` over ``K`` observations and ``S`` states.
 
-    def __init__(self, graph: PullGraph) -> None:
+    Feasibility tolerances :data:`MASTER_TOLERANCE`."""
+
+    def __init__(self, n_observations: int, n_states: int, epsilon: float) -> None:
         import highspy
 
         self.hs = highspy
-        self.graph = graph
-        S, K = graph.game.n_states, graph.n_observations
-        self.KS = KS = K * S
-        eps = graph.game.epsilon
+        K, S = n_observations, n_states
+        self.K, self.KS = K, K * S
+        KS = self.KS
         inf = highspy.kHighsInf
         with quiet_stdout():
             h = highspy.Highs()
@@ -685,33 +691,22 @@ class _Master:
         h.addRows(KS, np.full(KS, -inf), np.zeros(KS), 0, np.zeros(KS, dtype=np.int32),
                   np.empty(0, dtype=np.int32), np.empty(0))
         h.addRow(1.0, 1.0, 0, np.empty(0, dtype=np.int32), np.empty(0))
-        starts = np.arange(0, KS, S, dtype=np.int32)
-        h.addCols(K, np.full(K, -eps), np.full(K, -inf), np.full(K, inf), KS, starts,
+        starts = np.arange(0, KS, S, dtype=np.int32)  # u_i: cost -ε, -1 in its S rows
+        h.addCols(K, np.full(K, -epsilon), np.full(K, -inf), np.full(K, inf), KS, starts,
                   np.arange(KS, dtype=np.int32), -np.ones(KS))
         h.changeObjectiveSense(highspy.ObjSense.kMaximize)
         self.h = h
-        self.K = K
-        self.policies: list[tuple[int, ...]] = []
-        self.reward: list[float] = []
-        self.columns: list[NDArray[np.float64]] = []  # W_σ over graph rows, (K, S)
 
-    def add(self, sigmas: Sequence[tuple[int, ...]]) -> None:
-        g = self.graph
-        tab = game_tables(g.game, policies=np.array(sigmas), max_policies=len(sigmas))
-        rows = g.rows_of(tab.observations)
-        for b, sigma in enumerate(sigmas):
-            col = np.zeros((self.K, g.game.n_states))
-            col[rows] = tab.flat_joint[b]
-            nz = np.flatnonzero(col.ravel())
-            self.h.addCol(float(tab.reward[b]), 0.0, self.hs.kHighsInf, nz.size + 1,
-                          np.append(nz, self.KS).astype(np.int32),
-                          np.append(col.ravel()[nz], 1.0))
-            self.policies.append(sigma)
-            self.reward.append(float(tab.reward[b]))
-            self.columns.append(col)
+    def add(self, reward: float, joint: NDArray[np.float64]) -> None:
+        """Add a column: its reward and its joint, shape ``(K, S)`` or ``(K S,)``."""
+        col = np.asarray(joint, dtype=float).ravel()
+        nz = np.flatnonzero(col)
+        self.h.addCol(float(reward), 0.0, self.hs.kHighsInf, nz.size + 1,
+                      np.append(nz, self.KS).astype(np.int32), np.append(col[nz], 1.0))
 
     def solve(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-        """``(x, λ, objective)``: Bob's mixture, the epigraph multipliers ``(K, S)``."""
+        """``(x, λ, objective)``: the mixture over the columns (normalised) and the
+        epigraph multipliers, shape ``(K, S)``."""
         with quiet_stdout():
             self.h.run()
         status = self.h.getModelStatus()
@@ -722,6 +717,31 @@ class _Master:
         lam = np.clip(np.asarray(sol.row_dual)[: self.KS], 0.0, None)
         return (x / x.sum(), lam.reshape(self.K, -1),
                 float(self.h.getInfo().objective_function_value))
+
+
+class _WorkingSet:
+    """The double oracle's working set: its policies, their exact tables over every
+    reachable observation, and the master LP over them."""
+
+    def __init__(self, graph: PullGraph) -> None:
+        self.graph = graph
+        g = graph.game
+        self.master = EpigraphMaster(graph.n_observations, g.n_states, g.epsilon)
+        self.policies: list[tuple[int, ...]] = []
+        self.reward: list[float] = []
+        self.columns: list[NDArray[np.float64]] = []  # W_σ over graph rows, (K, S)
+
+    def add(self, sigmas: Sequence[tuple[int, ...]]) -> None:
+        g = self.graph
+        tab = game_tables(g.game, policies=np.array(sigmas), max_policies=len(sigmas))
+        rows = g.rows_of(tab.observations)
+        for b, sigma in enumerate(sigmas):
+            col = np.zeros((g.n_observations, g.game.n_states))
+            col[rows] = tab.flat_joint[b]
+            self.master.add(float(tab.reward[b]), col)
+            self.policies.append(sigma)
+            self.reward.append(float(tab.reward[b]))
+            self.columns.append(col)
 
     def tables(self) -> GameTables:
         """The working set's exact tables over every reachable observation (rows of
@@ -812,9 +832,9 @@ def solve_double_oracle(
             raise InvalidArgument("graph", "graph was built for a different game")
     stop = rel_gap * payoff_scale(game)
     t0 = time.perf_counter()
-    master = _Master(graph)
-    master.add(_check_initial(game, initial))
-    seen = set(master.policies)
+    work = _WorkingSet(graph)
+    work.add(_check_initial(game, initial))
+    seen = set(work.policies)
     tree: BobTree | None = None
     tree_rows: NDArray[np.int64] | None = None
     if history_bound:
@@ -832,13 +852,13 @@ def solve_double_oracle(
     best_hist: float | None = None
     status = f"max_iterations={max_iterations} reached"
     for it in range(max_iterations):
-        x, lam, primal = master.solve()
-        tab = master.tables()
+        x, lam, primal = work.master.solve()
+        tab = work.tables()
         lower = guaranteed_payoff(tab, x)  # x against Eve's exact MAP response
         q = _eve_strategy(lam, mixture_joint(tab, x), tab.flat_joint.any(axis=(0, 2)),
                           blind, eps)
         dual = float(payoff_against(tab, q).max())  # the restricted game's dual objective
-        row: dict[str, Any] = {"iteration": it + 1, "working_set": len(master.policies),
+        row: dict[str, Any] = {"iteration": it + 1, "working_set": len(work.policies),
                                "lower": lower, "upper": None, "history_bound": None,
                                "milp_gap": None, "milp_nodes": None, "milp_seconds": None,
                                "added": None}
@@ -861,7 +881,7 @@ def solve_double_oracle(
                 best_upper, best_q = upper, q
             key = tuple(int(v) for v in sigma)
             if best_upper - lower > stop and key not in seen:
-                master.add([key])
+                work.add([key])
                 seen.add(key)
                 row["added"] = policy_label(sigma)
         row["best_upper"] = best_upper
@@ -874,7 +894,7 @@ def solve_double_oracle(
             status = (f"stalled after {it + 1} iterations: the best response is already in "
                       f"the working set (gap {best_upper - lower:.2e})")
             break
-    tables = master.tables()
+    tables = work.tables()
     n = tables.n_policies
     xs = np.zeros(n)
     xs[: x.size] = x  # the last column may have been added after the last master solve
