@@ -252,7 +252,9 @@ def section(res: dict[str, Any]) -> list[str]:
           "`T_max` 2–4, at most 4 096 policies, `N` 3–4, `D` 0–2, random chain, `μ0`, `β`, "
           f"`ε`) plus the scaling rows where both ran: {s['pairs']} pairs, largest "
           f"\\|compact − double oracle\\| = **{s['max_diff']:.1e}**; every double-oracle "
-          f"certificate {'passed' if eq['all_certified'] else 'did NOT pass'}."]
+          f"certificate {'passed' if eq['all_certified'] else 'did NOT pass'}.", "",
+          "![The double oracle against the compact LP: certified solve time and peak memory "
+          "against Bob's policies](img/double_oracle_scaling.png)"]
     return L
 
 
