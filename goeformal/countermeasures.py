@@ -78,7 +78,7 @@ PREDICTIONS: tuple[str, ...] = ("interval", "pull")
 
 GOAL, PERIODIC = 0, 1
 
-#: Periodic intervals ADE's naive-Eve predictions walk ahead at once (:meth:`ADE.decide`).
+#: Intervals ADE's naive-Eve predictions walk ahead at once (:meth:`ADE.decide`).
 SPECULATE = 8
 
 
@@ -298,7 +298,12 @@ class ADE:
         return out
 
     def decide(
-        self, tracker: EveTracker, mode: int, s: int, ahead: dict | None = None
+        self,
+        tracker: EveTracker,
+        mode: int,
+        s: int,
+        ahead: dict | None = None,
+        path: NDArray[np.int64] | None = None,
     ) -> tuple[int, Forecast]:
         """Alg. 1 for the naive Eve at one pull: the new mode after receiving ``s`` in
         ``mode``, computing only the prediction the rule reads (``L_sem`` of ``σ(s)`` in mode
@@ -307,21 +312,24 @@ class ADE:
         was the one predicted (the naive Eve reads both candidates through ``σ``, which is
         the real tracker's model: the forecast is the real future of that tracker).
 
-        ``ahead``, a dict kept by the caller along one episode, holds the periodic mode's
-        predictions for its next pulls, walked :data:`SPECULATE` intervals ahead at once
-        (while ADE stays periodic the public history is known in advance); it is emptied
-        when ADE leaves the periodic mode."""
+        ``ahead``, a dict kept by the caller along one episode, holds the predictions for
+        the next pulls, walked up to :data:`SPECULATE` intervals ahead at once on the
+        assumption that ADE keeps its mode (periodic: the public history is then known in
+        advance; goal-oriented: it follows ``σ`` of the episode's states ``path``, which
+        the simulator knows). Each is the number Bob computes at that pull, only computed
+        earlier; the dict is emptied when ADE changes mode."""
         if self.eve != "naive":
             raise InvalidArgument("eve", "decide is the naive Eve's rule; the aware Eve's "
                                   "tracker computes ADE's mode map itself")
-        if mode == PERIODIC and ahead is not None:
-            if tracker.n not in ahead:
+        if ahead is not None:
+            key = (mode, tracker.n)
+            if key not in ahead:
                 ahead.clear()
-                ahead.update(self._periodic_ahead(tracker))
-            if tracker.n in ahead:
-                value, forecast = ahead.pop(tracker.n)
+                ahead.update(self._walk_ahead(tracker, mode, s, path))
+            if key in ahead:
+                value, forecast = ahead.pop(key)
                 new = _ade_rule(mode, value, value, self.l_min, self.l_max)
-                if new == PERIODIC:
+                if new == mode:
                     return new, forecast
                 ahead.clear()
                 return new, {}
@@ -332,30 +340,45 @@ class ADE:
         chosen = int(self.policy.sigma[s]) if new == GOAL else self.period
         return new, forecasts.get(chosen, {})
 
-    def _periodic_ahead(self, tracker: EveTracker) -> dict[int, tuple[float, Forecast]]:
-        """``L_per`` and the forecast at this pull and the next ``SPECULATE - 1`` periodic
-        pulls, assuming ADE stays periodic: one walk of the public history that then
-        follows, read out at once (the same numbers as one prediction per pull; empty for
-        a tracker that cannot be read out in batches)."""
-        T = self.period
+    def _walk_ahead(
+        self, tracker: EveTracker, mode: int, s: int, path: NDArray[np.int64] | None
+    ) -> dict[tuple[int, int], tuple[float, Forecast]]:
+        """The prediction (and forecast) at this pull and at the next pulls while ADE keeps
+        ``mode``: one walk of the public history that then follows, read out at once (the
+        same numbers as one prediction per pull; empty for a tracker that cannot be read out
+        in batches). Keys are ``(mode, pull step)``."""
+        sig = self.policy.sigma
+        if mode == PERIODIC:
+            taus = [self.period] * SPECULATE
+        else:
+            taus = [int(sig[s])]
+            t = tracker.n + taus[0]
+            while path is not None and len(taus) < SPECULATE and t < path.size:
+                taus.append(int(sig[path[t]]))
+                t += taus[-1]
         silent = tracker.clone(tau_table=None, on_impossible="blind")
         if not silent._batchable():
             return {}
         n0 = tracker.n
+        ends = np.cumsum(taus)
+        pulls = set(ends.tolist())
         eps = list(silent._epochs)
-        for k in range(1, SPECULATE * T + 1):
-            silent.observe(k % T == 0)
-            if k % T == 0:
+        for k in range(1, int(ends[-1]) + 1):
+            silent.observe(k in pulls)
+            if k in pulls:
                 eps.append(silent._epochs[-1])
-        leak, guess = silent.window_readouts(eps, np.arange(n0 + 1, n0 + SPECULATE * T + 1))
-        out: dict[int, tuple[float, Forecast]] = {}
-        for j in range(SPECULATE):
-            t = n0 + j * T
-            seg = {t + i: (float(leak[j * T + i - 1]), int(guess[j * T + i - 1]))
-                   for i in range(1, T + 1)}
-            worst = max((seg[t + i][0] for i in range(1, T)), default=-np.inf)
-            value = seg[t + T][0]
-            out[t] = (float(value if self.prediction == "pull" else max(worst, value)), seg)
+        leak, guess = silent.window_readouts(eps, np.arange(n0 + 1, n0 + int(ends[-1]) + 1))
+        out: dict[tuple[int, int], tuple[float, Forecast]] = {}
+        start = 0
+        for tau in taus:
+            t = n0 + start
+            seg = {t + i: (float(leak[start + i - 1]), int(guess[start + i - 1]))
+                   for i in range(1, tau + 1)}
+            worst = max((seg[t + i][0] for i in range(1, tau)), default=-np.inf)
+            value = seg[t + tau][0]
+            out[(mode, t)] = (float(value if self.prediction == "pull" else max(worst, value)),
+                              seg)
+            start += tau
         return out
 
     def eve_model(self, source: MarkovSource) -> EveModel:
@@ -448,7 +471,8 @@ class BobController:
         #: of the interval it chose (naive Eve): pass it as ``known`` to
         #: :func:`~goeformal.eavesdropping.leakage_steps` to skip recomputing them.
         self.forecast: Forecast = {}
-        self._periodic: dict = {}  # ADE's periodic predictions walked ahead
+        self._ahead: dict = {}  # ADE's predictions walked ahead (ADE.decide)
+        self._path: NDArray[np.int64] | None = None  # the state path of :meth:`pulls`
         self._tables = bob.tables() if isinstance(bob, ADE) else sig[None, :]
 
     @property
@@ -468,7 +492,7 @@ class BobController:
                     f"pull of step {n}: drive it with goeformal.eavesdropping.track"
                 )
             if bob.eve == "naive":
-                self.mode, ahead = bob.decide(tr, self.mode, s, self._periodic)
+                self.mode, ahead = bob.decide(tr, self.mode, s, self._ahead, self._path)
                 self.forecast.update(ahead)
             else:
                 self.mode = int(tr.last_mode_map[self.mode, s])
@@ -479,6 +503,7 @@ class BobController:
     def pulls(self, states: Sequence[int] | NDArray[np.int64]):
         """``y(n)`` along ``states`` (a generator on :func:`~goeformal.scheduling.follow`)."""
         x = as_int_array(states, "states", ndim=1, low=0, high=self.source.n_states - 1)
+        self._path = x
         return follow(x, self.choose)
 
 

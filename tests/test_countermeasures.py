@@ -308,10 +308,10 @@ def test_batched_predictions_equal_the_step_by_step_walk(rule, monkeypatch):
 
 
 @pytest.mark.parametrize("rule", ["interval", "pull"])
-def test_periodic_walk_ahead_changes_no_number(rule, monkeypatch):
-    """ADE's periodic predictions walked several intervals ahead (one batch) give the very
-    episodes of one prediction per pull: same leakage, guesses and modes, on tiny chains and
-    thresholds where the naive ADE switches both ways."""
+def test_walk_ahead_changes_no_number(rule, monkeypatch):
+    """ADE's predictions walked several intervals ahead (one batch, in either mode) give
+    the very episodes of one prediction per pull: same leakage, guesses and modes, on tiny
+    chains and thresholds where the naive ADE switches both ways and stays in each mode."""
     switched_back = stayed = 0
     for seed in range(8):
         src, pol = _tiny(seed, S=4, T=4)
@@ -319,7 +319,7 @@ def test_periodic_walk_ahead_changes_no_number(rule, monkeypatch):
         rng_seed = [21, seed]
         fast = simulate(src, ade, 150, np.random.default_rng(rng_seed), beta=0.5)
         with monkeypatch.context() as m:
-            m.setattr(ADE, "_periodic_ahead", lambda self, tracker: {})
+            m.setattr(ADE, "_walk_ahead", lambda self, *args: {})
             slow = simulate(src, ade, 150, np.random.default_rng(rng_seed), beta=0.5)
         for name in ("leakage", "eve_guess", "mode", "pulls"):
             assert getattr(fast, name).tolist() == getattr(slow, name).tolist(), name

@@ -57,6 +57,9 @@ class _Epoch:
     #: reads from them is computed once (:meth:`EveTracker._closed`), one mode only.
     closed: _Closed | None = None
     blind_at: int | None = None  # the step at which ``blind`` was set
+    #: ``max τ`` over the states the filter allows: a silence of ``u >= silence`` steps
+    #: is impossible (computed when first needed, with the epoch's final ``tau_table``).
+    silence: int | None = None
 
 
 @dataclass(frozen=True)
@@ -118,6 +121,8 @@ class EveTracker:
         self._dynamics = dynamics
         self._P = model.powers
         self._S = model.n_states
+        self._sigma_table = model.policy.sigma[None, :]
+        self._zero_map = np.zeros((1, self._S), dtype=np.int64)
         self.n = 0
         self._loglik_epochs = 0.0
         self.blind_steps: list[int] = []
@@ -133,6 +138,11 @@ class EveTracker:
         provisional last epoch (all mass in mode 0, intervals ``σ``), whose marginal over
         states is already exact, and returns the epoch's mode map and intervals."""
         M, S = self.n_modes, self._S
+        if self._dynamics is None and M == 1:
+            # one mode: the (never mutated) tables are shared by every epoch
+            self._epochs.append(_Epoch(t, joint.sum(axis=0, keepdims=True), self._sigma_table,
+                                       self._zero_map))
+            return
         mode_map = np.zeros((M, S), dtype=np.int64)
         tau_table = np.tile(self.model.policy.sigma, (M, 1))
         f = np.zeros((M, S))
@@ -172,7 +182,7 @@ class EveTracker:
         new.blind_steps = list(self.blind_steps)
         new._epochs = deque(
             _Epoch(e.t, e.f, e.tau_table, e.mode_map, e.blind, e.tau_next, e.closed,
-                   e.blind_at)
+                   e.blind_at, e.silence)
             for e in self._epochs
         )
         if tau_table is not None:
@@ -185,6 +195,7 @@ class EveTracker:
                     f"tau_table must have shape {shape} (or (1, {shape[1]})), got {tt.shape}",
                 )
             new._epochs[-1].tau_table = np.broadcast_to(tt, shape)
+            new._epochs[-1].silence = None
         return new
 
     @property
@@ -228,7 +239,9 @@ class EveTracker:
         last = self._epochs[-1]
         u = self.n - last.t
         if not pull:
-            if not last.blind and not (last.f[last.tau_table > u] > 0).any():
+            if not last.blind and last.silence is None:
+                last.silence = int(last.tau_table[last.f > 0].max(initial=0))
+            if not last.blind and u >= last.silence:  # no allowed state has σ > u
                 self._impossible(f"no pull for {u} steps after step {last.t}")
                 last.blind, last.blind_at = True, self.n
             self._prune()
