@@ -39,7 +39,7 @@ PROFILE_KEYS = {
     "figure2_table": "Fig. 2's table",
     "figure3_table": "Fig. 3's episode",
     "window_readouts": "batched readouts of Eve's leakage",
-    "_predictions": "ADE's predictions",
+    "_walk_ahead": "ADE's predictions, walked ahead",
     "observe": "EveTracker.observe",
 }
 
@@ -159,6 +159,8 @@ def section(res: dict[str, Any]) -> list[str]:
               "| function | " + " | ".join(prof) + " |",
               "| --- | " + " | ".join("---:" for _ in prof) + " |"]
         for key, label in PROFILE_KEYS.items():
+            if not any(key in p.get("shares", {}) for p in prof.values()):
+                continue  # not measured by this report's profile
             cells = [f"{100 * p.get('shares', {}).get(key, 0.0):.0f} %" for p in prof.values()]
             L.append(f"| `{key}` ({label}) | " + " | ".join(cells) + " |")
         L.append("| profiled total | " + " | ".join(
@@ -167,15 +169,19 @@ def section(res: dict[str, Any]) -> list[str]:
           "and operands of the old code, so the floats are equal bit for bit; "
           "`tests/test_experiments.py::test_batched_readout_equals_the_step_by_step_loop` and "
           "`tests/test_countermeasures.py::test_batched_predictions_equal_the_step_by_step_walk` "
-          "check it): a fixed policy's trace is read out "
+          "and `::test_walk_ahead_changes_no_number` check it): a fixed policy's trace is read out "
           "2048 steps at a time (`EveTracker.window_readouts`, the per-step smoothing batched "
           "with `matmul`, whose result for each matrix of a stack does not depend on the "
           "stack) and shared by the episodes of a configuration with the same pulls (all PP "
-          "episodes); ADE computes only the prediction Alg. 1 reads in its mode, reads its "
-          "silent steps out in one batch, and Eve's readout of the interval it then chose "
-          "reuses those numbers (the naive Eve's model is the prediction's); a closed "
-          "epoch's smoothing factors are computed once; the sweep's tasks are "
-          "configurations, not episodes."]
+          "episodes); ADE computes only the prediction Alg. 1 reads in its mode, walks it up "
+          "to eight intervals ahead on the assumption that ADE keeps its mode (the public "
+          "history is then known: PP's period, or σ of the episode's states) and reads the "
+          "walk out in one batch, and Eve's readout of the interval ADE then chose reuses "
+          "those numbers (the naive Eve's model is the prediction's); a closed epoch's "
+          "smoothing factors are computed once; the sweep's tasks are configurations, not "
+          "episodes. The quick run gains less because drawing the six figures (PNG and PDF) "
+          "and Fig. 2's 80 schedules, which no sweep setting changes, are about two thirds "
+          "of it."]
     return L
 
 
