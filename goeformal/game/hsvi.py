@@ -30,7 +30,7 @@ value to an Eve who always guesses ``g`` (value iteration from above).
 **Bob's strategy** (:class:`HSVIStrategy`): at Eve's current belief (Bob can compute it:
 it is a function of the pulls), play the stage LP's maximiser against the lower bound.
 Every point was added as ``(b, (H L)(b))`` with ``L`` the set at the time, so ``L ≤ H L``
-holds for the final set, and the strategy guarantees at least ``L`` (``docs/game.md`` §8).
+holds for the final set, and the strategy guarantees at least ``L`` (``docs/game.md`` §9).
 Bounds are exact up to the LP tolerances (1e-9).
 """
 
@@ -83,6 +83,9 @@ MASS_ATOL = 1e-12
 #: many non-corner points nearest the anchors (any subset of points gives a valid, looser
 #: lower bound).
 STAGE_SUBSET = 40
+
+#: Non-corner points the lower stage LP uses per child (the nearest to its belief).
+LOWER_SUBSET = 40
 
 #: Cutting-plane rounds of the upper stage LP before it is solved with every α-vector.
 MAX_CUT_ROUNDS = 20
@@ -160,6 +163,8 @@ class _Bounds:
         const = np.moveaxis(posg.guess_hit, 2, 0)  # (g, T, S): Eve always guesses g
         ups = informed_eve_values(posg, const, fixed, from_above=True)
         self.alphas = [ups[:, d, :].copy() for d in range(T)]
+        # Ap[d] = alphas[0] @ Q[d].T: the age-1 α-vectors seen from a pull at age d + 1
+        self.Ap = [self.alphas[0] @ self.Q[d].T for d in range(T)]
 
     # ---------------------------------------------------------------- evaluation
 
@@ -205,7 +210,7 @@ class _Bounds:
         gam, eps = g.gamma, g.epsilon
         _hit, gstar = g.guess_value(d + 1, b)
         Aw = self.alphas[d + 1] if d < T - 1 else np.zeros((0, S))
-        Ap = self.alphas[0] @ self.Q[d].T  # (n_1, S): α_j·(Q^T p) = (Q α_j)·p
+        Ap = self.Ap[d]  # (n_1, S): α_j·(Q^T p) = (Q α_j)·p
         if self.fixed is not None:
             pull = self.fixed[d].astype(float)
             p, w = self._split(d, b, pull)
@@ -287,10 +292,11 @@ class _Bounds:
         nearest (L1) to ``anchor`` (all points without an anchor)."""
         P, v = self.pts[d], self.vals[d]
         S = self.g.n_states
-        if anchor is None or len(v) <= S + STAGE_SUBSET:
+        k = LOWER_SUBSET
+        if anchor is None or len(v) <= S + k:
             return np.arange(len(v))
         dist = np.abs(P[S:] - anchor[None, :]).sum(axis=1)
-        idx = S + np.argpartition(dist, STAGE_SUBSET - 1)[:STAGE_SUBSET]
+        idx = S + np.argpartition(dist, k - 1)[:k]
         return np.concatenate([np.arange(S), idx])
 
     def stage_lower(self, d: int, b: NDArray, anchors: tuple[NDArray | None, NDArray | None]
@@ -345,6 +351,9 @@ class _Bounds:
         if val < self.upper(d, b) - IMPROVE_ATOL:
             keep = ~np.all(self.alphas[d] >= alpha[None, :], axis=1)
             self.alphas[d] = np.vstack([self.alphas[d][keep], alpha])
+            if d == 0:
+                for dd in range(self.g.t_max):
+                    self.Ap[dd] = np.vstack([self.Ap[dd][keep], self.Q[dd] @ alpha])
 
     def update(self, d: int, b: NDArray) -> NDArray:
         """Point-based update of both bounds at ``(d, b)``; returns Bob's optimistic
@@ -439,7 +448,7 @@ def _add_cuts(A: NDArray, x: NDArray, z: float, idx: NDArray) -> tuple[NDArray, 
 
 @dataclass(frozen=True, eq=False)
 class HSVIStrategy(Result):
-    """Bob's strategy from HSVI's lower bound, a finite controller (``docs/game.md`` §8).
+    """Bob's strategy from HSVI's lower bound, a finite controller (``docs/game.md`` §9).
 
     Every point ``j`` of the lower bound at age ``Δ`` carries what guarantees its value
     from Eve's belief ``b_j``: the informed-Eve MDP policy (the corners), periodic polling

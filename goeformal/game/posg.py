@@ -3,7 +3,7 @@
 The paper (Sec. III-B) calls Bob against Eve a zero-sum one-sided partially observable
 stochastic game (Horák, Bošanský, Kovařík & Kiekintveld, AIJ 2023). With ``D = 0``, Eve
 scored by her correct guesses and a discount ``γ < 1`` it is exactly one
-(``docs/game.md`` §8, ``proofs/posg.md``):
+(``docs/game.md`` §9, ``proofs/posg.md``):
 
 * **state** ``(s, Δ)``: ``s`` the last state Bob received, ``Δ ∈ 1..T_max`` the age at the
   current step ``t ≥ 1`` before Bob decides. Bob knows it; Eve knows ``Δ`` (she sees every
@@ -102,7 +102,7 @@ class TimingPOSG:
         check_type(game, "game", TimingGame)
         if game.D != 0:
             raise InvalidArgument("game", f"the one-sided POSG needs D = 0, got D={game.D} "
-                                  "(docs/game.md §8 says what D > 0 would need)")
+                                  "(docs/game.md §9 says what D > 0 would need)")
         if gamma is None:
             if game.discount == 1.0:
                 raise InvalidArgument("gamma", "gamma is required when the game is "
@@ -280,26 +280,29 @@ def periodic_values(posg: TimingPOSG, delta: int, beliefs: ArrayLike) -> NDArray
 
     The pulls do not depend on the state, so Eve learns nothing from them: her belief
     about the last received state moves blind, ``b -> b P^Δ`` at each pull, and she guesses
-    its MAP. The series is summed until its tail is below ``1e-12`` and the tail bound is
-    subtracted, so each entry is a valid lower bound (exact to ``1e-12``).
+    its MAP. The series is summed until its tail is below ``1e-10`` and the tail bound is
+    subtracted, so each entry is a valid lower bound (exact to ``1e-10``).
     """
     T, S, g = posg.t_max, posg.n_states, posg.gamma
     delta = check_int(delta, "delta", low=1, high=T)
     start = np.array(beliefs, dtype=float).reshape(-1, S)
     lo, hi = posg.stage_bounds
     big = max(abs(lo), abs(hi))
-    K = math.ceil(math.log(1e-12 * (1 - g) / big) / math.log(g)) + 1
+    K = math.ceil(math.log(1e-10 * (1 - g) / big) / math.log(g)) + 1
     hitm, Q, mr = posg.guess_hit, posg.powers, posg.map_reward
-    out = np.zeros((start.shape[0], T))
-    for period in range(1, T + 1):  # the age sequence is the same for every row
-        e, age, acc = start.copy(), delta, np.zeros(start.shape[0])
-        for k in range(K):
-            hit = (e @ hitm[age - 1]).max(axis=1)
-            if age >= period:
-                acc += g**k * (g * posg.offset - posg.epsilon * hit)
-                e, age = e @ Q[age], 1
-            else:
-                acc += g**k * (g * (e @ mr[age - 1]) - posg.epsilon * hit)
-                age += 1
-        out[:, period - 1] = acc
+    # all periods at once: e[p] is Eve's belief under the period p + 1
+    e = np.repeat(start[None, :, :], T, axis=0)
+    period = np.arange(1, T + 1)
+    age = np.full(T, delta)
+    out = np.zeros((T, start.shape[0]))
+    for k in range(K):
+        hit = np.matmul(e, hitm[age - 1]).max(axis=2)
+        pull = age >= period
+        wait_r = np.matmul(e, mr[np.minimum(age, T) - 1][:, :, None])[:, :, 0]
+        r = np.where(pull[:, None], posg.offset, wait_r)
+        out += g**k * (g * r - posg.epsilon * hit)
+        if pull.any():
+            e[pull] = np.matmul(e[pull], Q[age[pull]])
+        age = np.where(pull, 1, age + 1)
+    out = out.T
     return out - g**K * big / (1 - g)
