@@ -226,7 +226,7 @@ def _tiny() -> TimingGame:
 def test_bad_arguments_are_named(kwargs: dict, argument: str) -> None:
     with pytest.raises(InvalidArgument) as exc:
         solve_double_oracle(_tiny(), **kwargs)
-    assert exc.value.argument == argument
+    assert exc.value.argument == argument and argument in str(exc.value)
 
 
 def test_bad_graph_q_and_entry_point_arguments_are_named() -> None:
@@ -248,7 +248,7 @@ def test_bad_graph_q_and_entry_point_arguments_are_named() -> None:
     for call, argument in cases:
         with pytest.raises(InvalidArgument) as exc:
             call()
-        assert exc.value.argument == argument
+        assert exc.value.argument == argument and argument in str(exc.value)
 
 
 

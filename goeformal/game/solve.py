@@ -108,7 +108,8 @@ def solve_equilibrium(
                 "tables", "method='double-oracle' builds no tables of all policies; "
                 "pass tables=None")
         if solver != "HIGHS":
-            raise InvalidArgument("solver", "method='double-oracle' runs on HiGHS only")
+            raise InvalidArgument("solver", f"solver must be 'HIGHS' for method='double-oracle' "
+                                  f"(its master LP and MILP run on HiGHS), got {solver!r}")
         return solve_double_oracle(game, tol=tol)
     tab = game_tables(game) if tables is None else _check_tables(tables)
     if tab.game is not game:
