@@ -215,7 +215,7 @@ CLI_CASES: tuple[tuple[tuple[str, ...], str | None], ...] = (
     (("leakage", "--states", "4", "--steps", "200000", "--json"), "--trace"),
     (("leakage", "--states", "4", "--policy", "ade", "--l-min", "0.7"), "--l-min"),
     (("leakage", "--states", "1"), None),
-    (("game", "--states", "9", "--tmax", "6"), None),
+    (("game", "--states", "9", "--tmax", "6", "--payoff", "entropy"), None),
     (("game", "--states", "2", "--epsilon", "-1"), "--epsilon"),
     (("game", "--states", "2", "--l-min", "0.9"), "--l-min"),
     (("game", "--states", "2", "--tmax", "2", "--horizon", "16", "--bob", "history"), None),
