@@ -178,7 +178,9 @@ def test_each_error_names_its_option(capsys, tmp_path, args, prefix):
 @pytest.mark.parametrize(
     ("args", "start"),
     [
-        (("game", "--states", "12"), "error: Bob has t_max^n_states"),  # max_policies
+        # max_policies: the entropy game needs the tables of all policies (the accuracy game
+        # switches to the double oracle)
+        (("game", "--states", "12", "--payoff", "entropy"), "error: Bob has t_max^n_states"),
         (("leakage", "--states", "1"), "error: mu_entropy must be"),  # no such option
     ],
 )

@@ -126,7 +126,9 @@ BAD = [
     (("game", "--l-min", "0.9"), "l_min"),
     (("game", "--l-max", "2"), "l_max"),
     (("game", "--eve", "x"), "--eve"),
-    (("game", "--states", "12"), "max_policies"),  # size guard: 3^12 policies
+    # size guard: 3^12 policies, refused for the entropy game (the accuracy game switches to
+    # the double oracle)
+    (("game", "--states", "12", "--payoff", "entropy"), "max_policies"),
     (("game", "--states", "2", "--tmax", "2", "--horizon", "60"), "max_observations"),
     (("game", "--bob", "x"), "--bob"),
     (("game", "--bob", "history", "--payoff", "entropy"), "--bob"),
