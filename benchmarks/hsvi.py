@@ -31,7 +31,7 @@ RESULT = ROOT / "benchmarks" / "hsvi.json"
 FIGURE_DIR = ROOT / "docs" / "img"
 
 #: ``(γ, ε)`` points of the headline table.
-POINTS = ((0.8, 0.25), (0.8, 1.0), (0.9, 0.25), (0.9, 1.0))
+POINTS = ((0.8, 0.25), (0.8, 1.0), (0.85, 0.25), (0.85, 1.0), (0.9, 0.25), (0.9, 1.0))
 
 #: HSVI's time limit per point [s] (the issue's budget: under 10 minutes a point).
 TIME_LIMIT = 540.0

@@ -3,11 +3,11 @@ HSVI (:func:`goeformal.game.solve_hsvi`), with the paper's schedulers on the sam
 
 :func:`infinite_game` returns, JSON-ready, HSVI's certified bounds on the value and what
 MPI's ``σ``, the best periodic polling and ADE guarantee against Eve's best response in
-the same discounted game (``docs/game.md`` §8):
+the same discounted game (``docs/game.md`` §9):
 
 * **MPI's σ**: certified bounds (:func:`goeformal.game.evaluate_policy_hsvi`; with Bob
   fixed, Eve's problem is a POMDP whose actions move no belief);
-* **PP**: exact (to ``1e-12``): the pulls carry no information, Eve's belief moves blind
+* **PP**: exact (to ``1e-10``): the pulls carry no information, Eve's belief moves blind
   (:func:`goeformal.game.periodic_values`); the best period for this discounted game;
 * **ADE** (``eve="aware"``, so Eve's tracker is the exact filter of ADE's pulls):
   a Monte Carlo *estimate* with its standard error — episodes of the exact per-step
