@@ -203,6 +203,10 @@ def test_iteration_cap_is_reported_not_certified() -> None:
     assert eq.status == "max_iterations=1 reached"
     assert not eq.success and "NOT certified" in eq.message
     assert eq.certificate.eve_guarantee - eq.certificate.bob_guarantee > 1e-7
+    short = solve_double_oracle(game, time_limit=1e-3, initial=[[3, 3, 3, 3, 3]],
+                                history_bound=False)
+    assert short.status.startswith("time_limit=0.001 s reached") and not short.success
+    assert short.certificate.bob_guarantee <= eq.certificate.eve_guarantee + 1e-12
 
 
 # --------------------------------------------------------------------------- bad input
@@ -222,6 +226,7 @@ def _tiny() -> TimingGame:
     ({"initial": np.empty((0, 2))}, "initial"),
     ({"history_bound": "yes"}, "history_bound"),
     ({"max_variables": 1}, "max_variables"),
+    ({"time_limit": 0.0}, "time_limit"),
 ])
 def test_bad_arguments_are_named(kwargs: dict, argument: str) -> None:
     with pytest.raises(InvalidArgument) as exc:

@@ -468,18 +468,25 @@ class _Milp:
         self.n = n
         self.n_u = n_u
 
-    def solve(self, cost: NDArray[np.float64]) -> tuple[NDArray[np.int64], float, float, int]:
+    def solve(self, cost: NDArray[np.float64], time_limit: float = math.inf
+              ) -> tuple[NDArray[np.int64], float, float, int] | None:
         """``(σ, objective, dual bound, nodes)`` for the flow costs ``cost`` (the ``u_i``
-        of the epigraph cost ``-ε`` each)."""
+        of the epigraph cost ``-ε`` each). Stopped by ``time_limit`` (seconds), the dual
+        bound is still an upper bound and ``σ`` the best policy found (``None`` if it
+        found none)."""
         g = self.graph
         S, T = g.game.n_states, g.game.t_max
         full = np.concatenate([cost, np.zeros(g.n_binaries),
                                np.full(self.n_u, -g.game.epsilon)])
         self.h.changeColsCost(self.n, np.arange(self.n, dtype=np.int32), full)
+        self.h.setOptionValue("time_limit", float(time_limit))
         with quiet_stdout():
             self.h.run()
         status = self.h.getModelStatus()
-        if status != self.hs.HighsModelStatus.kOptimal:
+        if status == self.hs.HighsModelStatus.kTimeLimit:
+            if self.h.getInfo().primal_solution_status != 2:  # no feasible σ found yet
+                return None
+        elif status != self.hs.HighsModelStatus.kOptimal:
             raise RuntimeError(
                 f"best-response MILP not solved: {self.h.modelStatusToString(status)}")
         info = self.h.getInfo()
@@ -535,7 +542,10 @@ def stationary_best_response(
     milp = _Milp(graph, gap) if _milp is None else _milp
     eps = graph.game.epsilon
     cost = graph.reward - eps * np.asarray(graph.joint.T @ qq.ravel()).ravel()
-    sigma, _, bound, nodes = milp.solve(cost)
+    found = milp.solve(cost)
+    if found is None:  # pragma: no cover - no time limit was set
+        raise RuntimeError("best-response MILP stopped without a policy")
+    sigma, _, bound, nodes = found
     value = float(_policy_payoffs(graph, sigma[None, :], qq)[0])
     return BestResponse(sigma, value, bound, bound - value, time.perf_counter() - t0, nodes)
 
@@ -562,7 +572,10 @@ def best_pure_policy(graph: PullGraph, *, gap: float | None = None) -> BestRespo
     check_type(graph, "graph", PullGraph)
     gap = 1e-10 * payoff_scale(graph.game) if gap is None else check_real(gap, "gap", low=0.0)
     t0 = time.perf_counter()
-    sigma, _, bound, nodes = _Milp(graph, gap, epigraph=True).solve(graph.reward)
+    found = _Milp(graph, gap, epigraph=True).solve(graph.reward)
+    if found is None:  # pragma: no cover - no time limit was set
+        raise RuntimeError("best-pure MILP stopped without a policy")
+    sigma, _, bound, nodes = found
     value = policy_guarantee(graph.game, sigma)
     return BestResponse(sigma, value, bound, bound - value, time.perf_counter() - t0, nodes)
 
@@ -784,6 +797,7 @@ def solve_double_oracle(
     history_bound: bool = True,
     graph: PullGraph | None = None,
     max_variables: int = DEFAULT_MAX_VARIABLES,
+    time_limit: float | None = None,
 ) -> DoubleOracleEquilibrium:
     """Certified equilibrium of the stationary game by double oracle (module docstring).
 
@@ -806,6 +820,11 @@ def solve_double_oracle(
         A :func:`pull_graph` of ``game`` built before.
     max_variables : int
         Size guard of :func:`pull_graph`.
+    time_limit : float, optional
+        Wall-clock budget in seconds (default: none). When it runs out (the MILP is
+        stopped with its dual bound, still an upper bound), the loop ends with the
+        bounds it has, ``status`` says so, and the certificate passes only if the gap is
+        closed.
 
     Examples
     --------
@@ -824,6 +843,8 @@ def solve_double_oracle(
     tol = check_real(tol, "tol", low=0.0)
     max_iterations = check_int(max_iterations, "max_iterations", low=1)
     check_type(history_bound, "history_bound", bool)
+    budget = math.inf if time_limit is None else check_real(time_limit, "time_limit", low=0.0,
+                                                            low_open=True)
     if graph is None:
         graph = pull_graph(game, max_variables=max_variables)
     else:
@@ -871,8 +892,15 @@ def solve_double_oracle(
         if best_upper - lower > stop:  # the history bound did not close the gap
             cost = graph.reward - eps * np.asarray(graph.joint.T @ q.ravel()).ravel()
             t_milp = time.perf_counter()
-            sigma, _, bound, nodes = milp.solve(cost)
+            found = milp.solve(cost, max(budget - (t_milp - t0), 1e-3))
             t_milp = time.perf_counter() - t_milp
+            if found is None:  # out of time before the MILP found a policy
+                row.update(best_upper=best_upper, seconds=time.perf_counter() - t0)
+                trace.append(row)
+                status = (f"time_limit={budget:g} s reached after {it + 1} iterations (gap "
+                          f"{best_upper - lower:.2e})")
+                break
+            sigma, _, bound, nodes = found
             value = float(_policy_payoffs(graph, sigma[None, :], q)[0])
             upper = max(value, bound)
             row.update(upper=upper, milp_gap=bound - value, milp_nodes=nodes,
@@ -889,6 +917,10 @@ def solve_double_oracle(
         trace.append(row)
         if best_upper - lower <= stop:
             status = f"converged after {it + 1} iterations"
+            break
+        if time.perf_counter() - t0 >= budget:
+            status = (f"time_limit={budget:g} s reached after {it + 1} iterations (gap "
+                      f"{best_upper - lower:.2e})")
             break
         if row["added"] is None:
             status = (f"stalled after {it + 1} iterations: the best response is already in "

@@ -35,6 +35,7 @@ from goeformal.game import (
     policy_guarantee,
     policy_label,
     solve_compact,
+    solve_double_oracle,
     solve_entropy_game,
     solve_equilibrium,
     solve_explicit,
@@ -51,6 +52,7 @@ from goeformal.scheduling import (
 from goeformal.studies.files import save_figure, write_csv
 
 __all__ = [
+    "DOUBLE_ORACLE_TIME_LIMIT",
     "SCALING_FIELDS",
     "SUPPORT_ATOL",
     "benchmark",
@@ -66,6 +68,11 @@ __all__ = [
 
 #: Probabilities ``<= SUPPORT_ATOL`` count as "not played" in Bob's behavioural strategy.
 SUPPORT_ATOL = 1e-9
+
+#: Wall-clock budget [s] of the double oracle in :func:`benchmark` (and so the CLI): on long
+#: horizons its MILPs can take minutes each; past the budget the report carries the bounds
+#: found, with a certificate that fails unless they met (``docs/game.md``, §8).
+DOUBLE_ORACLE_TIME_LIMIT = 300.0
 
 
 def policy_index(sigma: Sequence[int] | np.ndarray | TimingPolicy, t_max: int) -> int:
@@ -118,7 +125,8 @@ def benchmark(
     apply to the stationary LP; ``method="compact"``, the default, switches to
     ``"double-oracle"`` by itself when the tables of all ``T_max^|S|`` policies would
     exceed :func:`~goeformal.game.game_tables`' size guards, ``max_policies`` or
-    ``max_table_entries``, and says so under ``game["method_fallback"]``; the best pure
+    ``max_table_entries``, and says so under ``game["method_fallback"]``; the double oracle
+    runs within :data:`DOUBLE_ORACLE_TIME_LIMIT` seconds; the best pure
     ``σ`` is then found by :func:`~goeformal.game.best_pure_policy`); ``payoff="entropy"``
     the log-score game (:func:`solve_entropy_game`, conic solver CLARABEL, stationary Bob
     only), where every scheduler's guarantee is its reward plus ε times Eve's exact
@@ -205,14 +213,18 @@ def benchmark(
         try:
             tab = game_tables(game)
         except InvalidArgument as exc:  # too many policies to tabulate: double oracle
-            if (payoff != "accuracy" or method != "compact"
+            if (payoff != "accuracy" or method != "compact" or solver != "HIGHS"
                     or exc.argument not in ("max_policies", "max_table_entries")):
                 raise
             method, method_fallback = "double-oracle", str(exc)
     pure: np.ndarray | None = None
-    if payoff == "accuracy":
+    if payoff == "accuracy" and method == "double-oracle":
+        check_choice(solver, "solver", ("HIGHS",))
+        eq_s = solve_double_oracle(game, time_limit=DOUBLE_ORACLE_TIME_LIMIT)
+        pure = None if tab is None else pure_guarantees(tab)
+    elif payoff == "accuracy":
         eq_s = solve_equilibrium(game, method=method, solver=solver,  # type: ignore[arg-type]
-                                 tables=None if method == "double-oracle" else tab)
+                                 tables=tab)
         pure = None if tab is None else pure_guarantees(tab)
     else:
         assert tab is not None
