@@ -212,3 +212,17 @@ def test_cli_infinite_json_is_clean() -> None:
     assert out["pp"]["value"] <= out["upper"] + LP_SLACK
     assert out["mpi"]["lower"] <= out["upper"] + LP_SLACK
     assert np.isfinite(out["ade"]["estimate"])
+
+
+@pytest.mark.parametrize("seed", [16, 23])
+def test_periodic_values_match_the_blind_sum(seed) -> None:
+    """PP's exact value (the lower bound's periodic points) against the blind-Eve sum."""
+    from goeformal.game import TimingPOSG, periodic_values
+
+    gamma = 0.6
+    game = _game(seed, gamma=gamma)
+    posg = TimingPOSG.from_game(game)
+    got = periodic_values(posg, 1, np.asarray(game.source.mu0)[None, :])[0] + posg.offset
+    for T in range(1, game.t_max + 1):
+        want = _pp_value(game, gamma, T, steps=200)
+        assert want - 1e-9 <= got[T - 1] <= want + 1e-12
