@@ -93,27 +93,27 @@ def caught(strategy, runner, *, by, **impl) -> str:
 
 
 def patch_leakage(monkeypatch, fn) -> None:
-    """Replace ``leakage_from_beliefs`` in every eavesdropping module that bound it (the
-    package re-exports it, so patching ``goeformal.eavesdropping`` alone changes nothing)."""
+    """Replace the one leakage formula ``leakage_values`` (stacks ``(..., k, |S|)`` of
+    beliefs -> ``(...)``) in every eavesdropping module that bound it; the package
+    re-exports it, so patching ``goeformal.eavesdropping`` alone changes nothing. Every
+    readout, checked (``leakage_from_beliefs``), per step or batched, goes through it."""
     for mod in ("goeformal.eavesdropping", *(f"goeformal.eavesdropping.{m}" for m in
                                              ("model", "tracker", "leakage", "oracles"))):
         module = importlib.import_module(mod)
-        if hasattr(module, "leakage_from_beliefs"):
-            monkeypatch.setattr(module, "leakage_from_beliefs", fn)
+        if hasattr(module, "leakage_values"):
+            monkeypatch.setattr(module, "leakage_values", fn)
 
 
 # --------------------------------------------------------------------------- smoothers
 
 
-def _ignore_silence(self, ep, u):
-    """The paper's uniform b_K: the last epoch's emission is all ones."""
-    if ep.blind or ep.tau_next is None:
-        return np.ones_like(ep.f)
-    return (ep.tau_table == ep.tau_next).astype(float)
+def _ignore_silence(tau_table, u):
+    """The paper's uniform b_K: the silence since the last pull is ignored (all ones)."""
+    return np.ones(np.broadcast_shapes(np.shape(tau_table), np.shape(u)))
 
 
 def test_smoother_that_ignores_the_silence_is_caught(monkeypatch):
-    monkeypatch.setattr(ev.EveTracker, "_mask", _ignore_silence)
+    monkeypatch.setattr(ev.EveTracker, "_silence", staticmethod(_ignore_silence))
     caught(cs.CASES, cs.smoother_exact, by=assert_posteriors_exact)
     caught(cs.CASES_D, cs.leakage_definition, by=pr.prop_leakage_exact_and_in_range)
 
@@ -198,8 +198,8 @@ def test_blind_paper_smoother_is_caught():
 
 def _argmax_leakage(beliefs, mu_entropy):
     """Eq. (leakage) read literally: the delay d that maximises, not the maximum."""
-    h = entropy_bits(np.atleast_2d(np.asarray(beliefs, dtype=float)), axis=1)
-    return float(np.argmax(1.0 - np.asarray(h) / mu_entropy))
+    h = entropy_bits(np.asarray(beliefs, dtype=float), axis=-1)
+    return np.argmax(1.0 - np.asarray(h) / mu_entropy, axis=-1).astype(float)
 
 
 def test_argmax_leakage_is_caught(monkeypatch):
@@ -225,17 +225,17 @@ def test_tracker_pruning_too_early_is_caught(monkeypatch):
 
 def _overconfident(beliefs, mu_entropy):
     """An Eve who squares her beliefs: more leakage than the information she has."""
-    b = np.atleast_2d(np.asarray(beliefs, dtype=float)) ** 2
-    h = entropy_bits(b / b.sum(axis=1, keepdims=True), axis=1)
-    return float(np.max(1.0 - np.asarray(h) / mu_entropy))
+    b = np.asarray(beliefs, dtype=float) ** 2
+    h = entropy_bits(b / b.sum(axis=-1, keepdims=True), axis=-1)
+    return np.max(1.0 - np.asarray(h) / mu_entropy, axis=-1)
 
 
 def _underconfident(beliefs, mu_entropy):
     """An Eve who mixes her beliefs with the uniform law."""
-    b = np.atleast_2d(np.asarray(beliefs, dtype=float))
-    b = 0.5 * b + 0.5 / b.shape[1]
-    h = entropy_bits(b, axis=1)
-    return float(np.max(1.0 - np.asarray(h) / mu_entropy))
+    b = np.asarray(beliefs, dtype=float)
+    b = 0.5 * b + 0.5 / b.shape[-1]
+    h = entropy_bits(b, axis=-1)
+    return np.max(1.0 - np.asarray(h) / mu_entropy, axis=-1)
 
 
 def test_pp_that_leaks_is_caught(monkeypatch):
@@ -275,7 +275,8 @@ def test_underconfident_eve_breaks_the_mean_leakage_bound(monkeypatch):
 
 
 def test_clipped_leakage_finds_no_negative_leakage(monkeypatch):
-    patch_leakage(monkeypatch, lambda b, h: max(0.0, orc.leakage_of(np.asarray(b), h)))
+    real = ev.leakage_values
+    patch_leakage(monkeypatch, lambda b, h: np.maximum(0.0, real(b, h)))
     strategy, condition = search.SEARCHES["negative_leakage_any_mu0"]
     with pytest.raises(NoSuchExample):
         search.find_example(strategy, condition, budget=BUDGET, shrink=False)

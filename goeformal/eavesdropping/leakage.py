@@ -15,7 +15,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from goeformal._results import Result
 from goeformal._validation import check_choice, check_int
-from goeformal.chains import entropy_rows_bits
 from goeformal.eavesdropping.model import (
     SMOOTHERS,
     EveModel,
@@ -25,6 +24,7 @@ from goeformal.eavesdropping.model import (
     _check_D,
     _check_model,
     leakage_from_beliefs,
+    leakage_values,
 )
 from goeformal.eavesdropping.tracker import EveTracker, track
 from goeformal.errors import InvalidArgument
@@ -49,11 +49,10 @@ def step_values(tracker: EveTracker) -> tuple[float, int]:
     bel = tracker.beliefs()
     D = tracker.D
     guess = int(np.argmax(bel[D])) if tracker.n >= D else -1
-    # The tracker's rows are probability vectors by construction: skip their validation
-    # (the same formula as leakage_from_beliefs), and let it explain a non-finite value.
+    # The tracker's rows are probability vectors by construction: skip their validation,
+    # and let leakage_from_beliefs explain a non-finite value.
     H = tracker.model.mu_entropy
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        value = float(np.max(1.0 - entropy_rows_bits(bel) / H))
+    value = float(leakage_values(bel, H))
     if not math.isfinite(value) or not 0 < H < math.inf:
         value = leakage_from_beliefs(bel, H)
     return value, guess

@@ -26,6 +26,7 @@ __all__ = [
     "OnImpossible",
     "Smoother",
     "leakage_from_beliefs",
+    "leakage_values",
 ]
 
 #: Eve's smoother: the exact epoch forward-backward, or the paper's equations.
@@ -123,11 +124,25 @@ def _normalise(v: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
 # --------------------------------------------------------------------------- leakage
 
 
+def leakage_values(beliefs: NDArray[np.float64], mu_entropy: float) -> NDArray[np.float64]:
+    """``max_d 1 - H(φ_E(n; d)) / H(μ)`` over the last-but-one axis of a stack of beliefs
+    ``(..., k, |S|)`` (eq. leakage): the one leakage formula, unchecked.
+
+    :func:`leakage_from_beliefs` validates its input and calls it; the tracker's readouts
+    (one step, or many at once) call it on rows that are probability vectors by
+    construction, and fall back to :func:`leakage_from_beliefs` to explain a non-finite
+    value. Delays that do not exist yet (``d > n``) are padded by a copy of the ``d = 0``
+    row, which leaves the maximum unchanged.
+    """
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        return np.max(1.0 - entropy_rows_bits(beliefs) / mu_entropy, axis=-1)
+
+
 def leakage_from_beliefs(beliefs: ArrayLike, mu_entropy: float) -> float:
     """``L_E = max_d 1 - H(φ_E(n; d)) / H(μ)`` (eq. leakage; the paper's argmax means max).
 
     ``beliefs`` is ``(k, |S|)``, one row per delay ``d``. Can be negative when every belief
-    is more uniform than ``μ`` (erratum 8).
+    is more uniform than ``μ`` (erratum 8). The checked form of :func:`leakage_values`.
     """
     if (
         isinstance(mu_entropy, bool)
@@ -155,9 +170,7 @@ def leakage_from_beliefs(beliefs: ArrayLike, mu_entropy: float) -> float:
             "beliefs",
             "beliefs: every row must be a probability vector (finite, >= 0, sums to 1)"
         )
-    h = entropy_rows_bits(b)
-    with np.errstate(over="ignore"):
-        out = float(np.max(1.0 - h / mu_entropy))
+    out = float(leakage_values(b, mu_entropy))
     if not math.isfinite(out):
         raise InvalidArgument(
             "mu_entropy", f"mu_entropy={mu_entropy!r} is too small: the leakage overflows float64"

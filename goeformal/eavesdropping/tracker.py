@@ -21,7 +21,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from goeformal._validation import as_int_array, check_choice, check_int, check_type
-from goeformal.chains import entropy_rows_bits
 from goeformal.eavesdropping.model import (
     ON_IMPOSSIBLE,
     SMOOTHERS,
@@ -32,6 +31,7 @@ from goeformal.eavesdropping.model import (
     _normalise,
     _pull_value,
     leakage_from_beliefs,
+    leakage_values,
 )
 from goeformal.errors import ImpossibleObservationError, InvalidArgument
 
@@ -289,7 +289,15 @@ class EveTracker:
             return np.ones_like(ep.f)
         if ep.tau_next is not None:
             return (ep.tau_table == ep.tau_next).astype(float)
-        return (ep.tau_table > u).astype(float)
+        return self._silence(ep.tau_table, u)
+
+    @staticmethod
+    def _silence(tau_table: NDArray[np.int64], u: int | NDArray[np.int64] | None
+                 ) -> NDArray[np.float64]:
+        """``[τ > u]``: the likelihood of ``u`` silent steps since the last pull (``u`` may be
+        an array, broadcast against ``tau_table``). The one silence emission, shared by the
+        step readout (:meth:`_mask`) and the batched one (:meth:`window_readouts`)."""
+        return (tau_table > u).astype(float)
 
     def _closed(self, ep: _Epoch) -> _Closed:
         """The cached parts of a closed epoch's smoothing (one mode): the same products as
@@ -383,7 +391,7 @@ class EveTracker:
                                "step by step")
         width = np.minimum(steps, D) + 1  # rows per step: d = 0..min(D, n)
         out = np.ones((N, D + 1, S))
-        mask = (sig[None, :] > u[:, None]).astype(float)  # [σ > u], (N, S)
+        mask = self._silence(sig[None, :], u[:, None])  # [σ > u], (N, S)
         blind_at = np.array([np.inf if e.blind_at is None else e.blind_at for e in eps])
         mask[steps >= blind_at[K]] = 1.0  # a blind silence: its timing is ignored
         # epoch K(n): rows d for m = n - d >= t_K, φ ∝ (f_K ⊙ mask) P^(m - t_K)
@@ -423,11 +431,9 @@ class EveTracker:
             b = e * np.matmul(b[:, None, :], P[taus].transpose(0, 2, 1))[:, 0, :]
             b /= b.max(axis=1, keepdims=True)
         out /= out.sum(axis=2, keepdims=True)
-        h = entropy_rows_bits(out)  # (N, D + 1)
-        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-            value = 1.0 - h / self.model.mu_entropy
-        value[d[None, :] >= width[:, None]] = -np.inf
-        leak = value.max(axis=1)
+        missing = d[None, :] >= width[:, None]  # d > n: pad with the d = 0 row (same max)
+        out[missing] = np.broadcast_to(out[:, :1], out.shape)[missing]
+        leak = leakage_values(out, self.model.mu_entropy)
         bad = np.flatnonzero(~np.isfinite(leak))
         if bad.size:  # explained by the scalar readout's own check (it raises)
             leakage_from_beliefs(out[bad[0], : width[bad[0]]], self.model.mu_entropy)
