@@ -33,6 +33,7 @@ from goeformal.game import (
     solve_compact,
     solve_double_oracle,
     solve_equilibrium,
+    solve_sequence_form,
     stationary_best_response,
 )
 from goeformal.studies.game import game_report, policy_index
@@ -291,3 +292,22 @@ def test_cli_game_method_double_oracle(capsys) -> None:
     compact = json.loads(capsys.readouterr()[0])
     assert compact["game"]["working_set"] is None
     assert rep["value"] == pytest.approx(compact["value"], abs=1e-9)
+
+
+def test_history_equilibrium_hint_bounds_and_can_certify_at_once() -> None:
+    rng = np.random.default_rng(17)
+    at_once = 0
+    for _ in range(8):
+        game = random_game(rng, states=(2, 3), tmax=(2, 3), horizon=(2, 3, 4), delay=(0, 1))
+        hist = solve_sequence_form(game)
+        eq = solve_double_oracle(game, eve_hint=hist)
+        lo, _ = compact_value(game)
+        assert eq.success and eq.value == pytest.approx(lo, abs=1e-9)
+        assert eq.certificate.eve_guarantee <= hist.certificate.eve_guarantee + 1e-12
+        if hist.value - lo <= 1e-10 * payoff_scale(game):  # no price of stationarity
+            at_once += eq.iterations == 1
+    assert at_once >= 1
+    other = random_game(rng)
+    with pytest.raises(InvalidArgument) as exc:
+        solve_double_oracle(_tiny(), eve_hint=solve_sequence_form(other))
+    assert exc.value.argument == "eve_hint"

@@ -63,7 +63,12 @@ from goeformal.game.model import (
     policy_guarantee,
     policy_label,
 )
-from goeformal.game.sequence import BobTree, bob_tree, history_best_response
+from goeformal.game.sequence import (
+    BobTree,
+    HistoryEquilibrium,
+    bob_tree,
+    history_best_response,
+)
 
 __all__ = [
     "DEFAULT_MAX_ITERATIONS",
@@ -798,6 +803,7 @@ def solve_double_oracle(
     graph: PullGraph | None = None,
     max_variables: int = DEFAULT_MAX_VARIABLES,
     time_limit: float | None = None,
+    eve_hint: HistoryEquilibrium | None = None,
 ) -> DoubleOracleEquilibrium:
     """Certified equilibrium of the stationary game by double oracle (module docstring).
 
@@ -825,6 +831,11 @@ def solve_double_oracle(
         stopped with its dual bound, still an upper bound), the loop ends with the
         bounds it has, ``status`` says so, and the certificate passes only if the gap is
         closed.
+    eve_hint : HistoryEquilibrium, optional
+        A sequence-form equilibrium of ``game`` (:func:`~goeformal.game.solve_sequence_form`).
+        Its Eve holds Bob's every history-dependent strategy, so every ``σ``, to its
+        guarantee ``v_H``: a first upper bound, which certifies the stationary game at
+        once when the price of stationarity is 0.
 
     Examples
     --------
@@ -870,6 +881,13 @@ def solve_double_oracle(
     eps = game.epsilon
     trace: list[dict[str, Any]] = []
     best_upper, best_q = math.inf, blind
+    if eve_hint is not None:
+        check_type(eve_hint, "eve_hint", HistoryEquilibrium)
+        if eve_hint.tree.game is not game:
+            raise InvalidArgument("eve_hint", "eve_hint was solved for a different game")
+        best_q = blind.copy()
+        best_q[graph.rows_of(eve_hint.tree.observations)] = eve_hint.eve_strategy
+        best_upper = history_best_response(eve_hint.tree, eve_hint.eve_strategy)[0]
     best_hist: float | None = None
     status = f"max_iterations={max_iterations} reached"
     for it in range(max_iterations):

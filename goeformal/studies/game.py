@@ -218,9 +218,9 @@ def benchmark(
                 raise
             method, method_fallback = "double-oracle", str(exc)
     pure: np.ndarray | None = None
-    if payoff == "accuracy" and method == "double-oracle":
+    eq_s: Any = None
+    if payoff == "accuracy" and method == "double-oracle":  # solved below, after eq_h
         check_choice(solver, "solver", ("HIGHS",))
-        eq_s = solve_double_oracle(game, time_limit=DOUBLE_ORACLE_TIME_LIMIT)
         pure = None if tab is None else pure_guarantees(tab)
     elif payoff == "accuracy":
         eq_s = solve_equilibrium(game, method=method, solver=solver,  # type: ignore[arg-type]
@@ -238,6 +238,8 @@ def benchmark(
     eq_h: HistoryEquilibrium | None = None
     if tr is not None:
         eq_h = solve_sequence_form(game, tree=tr)
+    if eq_s is None:  # the double oracle, with the history equilibrium's Eve as a first bound
+        eq_s = solve_double_oracle(game, time_limit=DOUBLE_ORACLE_TIME_LIMIT, eve_hint=eq_h)
     if baselines is None:
         baselines = schedule_baselines(
             SchedulingProblem(game.source, beta=game.beta, gamma=gamma, t_max=game.t_max)
