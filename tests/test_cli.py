@@ -163,7 +163,7 @@ def test_figure_bad_arguments(capsys, tmp_path, args, prefix):
         (("reproduce", "--jobs", "0"), "error: --jobs: jobs must be >= 1"),
         # the message's own "scheduler: " is not repeated after the option
         (("reproduce", "--scheduler", "tcp://127.0.0.1:1"),
-         "error: --scheduler: an address ('tcp://127.0.0.1:1') is for backend='dask'"),
+         "error: --scheduler: an address ('tcp://127.0.0.1:1') needs backend='dask'"),
     ],
     ids=lambda v: " ".join(v) if isinstance(v, tuple) else None,
 )

@@ -107,7 +107,9 @@ BAD = [
     (("leakage", "--D", "x"), "--D"),
     (("leakage", "--steps", "0"), "n_steps"),
     (("leakage", "--seed", "-1"), "seed"),
-    (("leakage", "--policy", "ade"), "--policy"),
+    (("leakage", "--policy", "mpii"), "--policy"),
+    (("leakage", "--policy", "ade", "--l-min", "0.7", "--l-max", "0.5"), "--l-min"),
+    (("leakage", "--policy", "ade", "--ade-prediction", "next"), "--ade-prediction"),
     (("leakage", "--smoother", "x"), "--smoother"),
     (("leakage", "--method", "exact"), "--method"),  # renamed --smoother: no such option
     (("leakage", "--states", "1"), "mu_entropy"),

@@ -93,7 +93,8 @@ def readouts(
     observed step by step and read out :data:`READOUT_CHUNK` steps at a time by
     :meth:`EveTracker.window_readouts`, the vectorised form of the per-step readout with
     the same numbers; any other tracker runs :func:`leakage_steps`. ``progress(done, n)``
-    after each chunk."""
+    about every 1 % of the steps (the chunks are then at most ``n // 100`` steps; the
+    numbers do not depend on the chunk size)."""
     y = _as_pulls(pulls)
     N = y.size
     if tracker.n != 0:
@@ -103,13 +104,14 @@ def readouts(
     if not (tracker._batchable() and tracker.on_impossible == "raise"):
         for n, (value, g) in enumerate(leakage_steps(tracker, y)):
             leak[n], guess[n] = value, g
-            if progress is not None and (n + 1) % READOUT_CHUNK == 0:
+            if progress is not None and (n + 1) % max(1, N // 100) == 0:
                 progress(n + 1, N)
         if progress is not None:
             progress(N, N)
         return leak, guess
-    for a in range(0, N, READOUT_CHUNK):
-        b = min(N, a + READOUT_CHUNK)
+    chunk = READOUT_CHUNK if progress is None else max(1, min(READOUT_CHUNK, N // 100))
+    for a in range(0, N, chunk):
+        b = min(N, a + chunk)
         eps = list(tracker._epochs)  # they cover [a - 1 - D, a - 1] (or step 0)
         for n in range(max(a, 1), b):
             tracker.observe(bool(y[n]))

@@ -53,6 +53,8 @@ from goeformal.game.lp import (
     _make_certificate,
 )
 from goeformal.game.model import (
+    MIXTURE_NEG_ATOL,
+    MIXTURE_SUM_ATOL,
     GameTables,
     Pattern,
     TimingGame,
@@ -98,6 +100,14 @@ DEFAULT_MAX_VARIABLES = 2_000_000
 #: Bob's tree is built for the history-dependent bound only up to this many sequences
 #: (above it the bound is skipped and reported as ``None``).
 HISTORY_BOUND_MAX_SEQUENCES = 300_000
+
+#: Feasibility tolerances (MIP, primal, dual) of the best-response MILP: HiGHS's default
+#: 1e-7 (MIP 1e-6) would let a flow bend σ's probabilities by that much.
+MILP_FEASIBILITY_TOL = 1e-9
+
+#: Default absolute gap of the best-response MILP, as a fraction of the payoff scale
+#: ``N (1 + β + ε)``: ten times below the double oracle's stopping gap.
+MILP_GAP = 1e-10
 
 
 def payoff_scale(game: TimingGame) -> float:
@@ -404,8 +414,8 @@ def _as_q(graph: PullGraph, q: ArrayLike) -> NDArray[np.float64]:
     shape = (graph.n_observations, graph.game.n_states)
     if qq.shape != shape:
         raise InvalidArgument("q", f"q must have shape {shape}, got {qq.shape}")
-    if not np.all(np.isfinite(qq)) or np.any(qq < -1e-9) or np.any(
-        np.abs(qq.sum(axis=1) - 1.0) > 1e-6
+    if not np.all(np.isfinite(qq)) or np.any(qq < -MIXTURE_NEG_ATOL) or np.any(
+        np.abs(qq.sum(axis=1) - 1.0) > MIXTURE_SUM_ATOL
     ):
         raise InvalidArgument("q", "q must have rows that are probability vectors")
     return qq
@@ -465,9 +475,9 @@ class _Milp:
         h.setOptionValue("presolve", "off")  # measured: halves the solve on |S| = 10, T = 5
         h.setOptionValue("mip_rel_gap", 0.0)
         h.setOptionValue("mip_abs_gap", gap)
-        h.setOptionValue("mip_feasibility_tolerance", 1e-9)
-        h.setOptionValue("primal_feasibility_tolerance", 1e-9)
-        h.setOptionValue("dual_feasibility_tolerance", 1e-9)
+        h.setOptionValue("mip_feasibility_tolerance", MILP_FEASIBILITY_TOL)
+        h.setOptionValue("primal_feasibility_tolerance", MILP_FEASIBILITY_TOL)
+        h.setOptionValue("dual_feasibility_tolerance", MILP_FEASIBILITY_TOL)
         h.passModel(lp)
         self.h = h
         self.n = n
@@ -542,7 +552,7 @@ def stationary_best_response(
     """
     check_type(graph, "graph", PullGraph)
     qq = _as_q(graph, q)
-    gap = 1e-10 * payoff_scale(graph.game) if gap is None else check_real(gap, "gap", low=0.0)
+    gap = MILP_GAP * payoff_scale(graph.game) if gap is None else check_real(gap, "gap", low=0.0)
     t0 = time.perf_counter()
     milp = _Milp(graph, gap) if _milp is None else _milp
     eps = graph.game.epsilon
@@ -575,7 +585,7 @@ def best_pure_policy(graph: PullGraph, *, gap: float | None = None) -> BestRespo
     (True, True)
     """
     check_type(graph, "graph", PullGraph)
-    gap = 1e-10 * payoff_scale(graph.game) if gap is None else check_real(gap, "gap", low=0.0)
+    gap = MILP_GAP * payoff_scale(graph.game) if gap is None else check_real(gap, "gap", low=0.0)
     t0 = time.perf_counter()
     found = _Milp(graph, gap, epigraph=True).solve(graph.reward)
     if found is None:  # pragma: no cover - no time limit was set

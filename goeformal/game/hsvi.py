@@ -78,6 +78,10 @@ IMPROVE_ATOL = 1e-10
 #: Masses below this are treated as zero (an observation that cannot happen).
 MASS_ATOL = 1e-12
 
+#: Constraint coefficients below this are round-off of a zero (a product of powers of
+#: ``P`` and beliefs); HiGHS's simplex stalls on such denormal-sized entries.
+ROUNDOFF_ZERO = 1e-15
+
 #: The stage LPs start from this many α-vectors (the lowest at the anchor beliefs) and add
 #: every violated one (cutting planes: the upper stage LP stays exact), and use at most this
 #: many non-corner points nearest the anchors (any subset of points gives a valid, looser
@@ -121,7 +125,7 @@ class _LP:
         lp.col_lower_, lp.col_upper_ = col_lo, col_hi
         lp.row_lower_, lp.row_upper_ = row_lo, row_hi
         lp.sense_ = hs.ObjSense.kMaximize
-        A = np.where(np.abs(A) < 1e-15, 0.0, A)  # denormal round-off confuses the simplex
+        A = np.where(np.abs(A) < ROUNDOFF_ZERO, 0.0, A)  # denormal round-off confuses the simplex
         M = sp.csc_matrix(A)
         lp.a_matrix_.format_ = hs.MatrixFormat.kColwise
         lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = (
@@ -438,7 +442,7 @@ def _add_cuts(A: NDArray, x: NDArray, z: float, idx: NDArray) -> tuple[NDArray, 
     """Add to ``idx`` the (up to :data:`CUTS_PER_ROUND`) rows of ``A`` that cut the
     epigraph point ``z > A_i·x``; returns ``(idx, number added)``."""
     vals = A @ x
-    bad = np.flatnonzero(vals < z - 1e-12)
+    bad = np.flatnonzero(vals < z - MASS_ATOL)
     bad = bad[~np.isin(bad, idx)]
     if not bad.size:
         return idx, 0

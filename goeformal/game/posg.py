@@ -40,7 +40,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from goeformal._validation import _as_float_array, check_int, check_real, check_type
+from goeformal._validation import PROB_ATOL, _as_float_array, check_int, check_real, check_type
 from goeformal.chains import MarkovSource
 from goeformal.errors import InvalidArgument
 from goeformal.game.model import TimingGame
@@ -50,6 +50,13 @@ __all__ = ["TimingPOSG", "informed_eve_values", "periodic_values", "policy_pull_
 
 #: Value iteration sweeps for the initial bounds stop when the sup change is below this.
 VI_TOL = 1e-12
+
+#: Slack on a belief's negative entries (round-off of a normalised product).
+BELIEF_NEG_ATOL = 1e-12
+
+#: Periodic polling's discounted sum is cut where its tail ``γ^K max|ρ| / (1 - γ)`` falls
+#: below this.
+TAIL_ATOL = 1e-10
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,7 +192,8 @@ class TimingPOSG:
 
     def check_belief(self, belief: ArrayLike, name: str = "belief") -> NDArray[np.float64]:
         b = _as_float_array(belief, name)
-        if b.shape != (self.n_states,) or np.any(b < -1e-12) or abs(b.sum() - 1.0) > 1e-9:
+        if (b.shape != (self.n_states,) or np.any(b < -BELIEF_NEG_ATOL)
+                or abs(b.sum() - 1.0) > PROB_ATOL):
             raise InvalidArgument(name, f"{name} must be a probability vector of length "
                                   f"{self.n_states}")
         return np.clip(b, 0.0, None) / np.clip(b, 0.0, None).sum()
@@ -288,7 +296,7 @@ def periodic_values(posg: TimingPOSG, delta: int, beliefs: ArrayLike) -> NDArray
     start = np.array(beliefs, dtype=float).reshape(-1, S)
     lo, hi = posg.stage_bounds
     big = max(abs(lo), abs(hi))
-    K = math.ceil(math.log(1e-10 * (1 - g) / big) / math.log(g)) + 1
+    K = math.ceil(math.log(TAIL_ATOL * (1 - g) / big) / math.log(g)) + 1
     hitm, Q, mr = posg.guess_hit, posg.powers, posg.map_reward
     # all periods at once: e[p] is Eve's belief under the period p + 1
     e = np.repeat(start[None, :, :], T, axis=0)

@@ -459,8 +459,8 @@ def run_episodes(
 def _check_scheduler(backend: str, scheduler: str | None) -> None:
     if scheduler and backend != "dask":
         raise InvalidArgument(
-            "scheduler", f"scheduler: an address ({scheduler!r}) is for backend='dask' (an "
-            "existing cluster); drop it, or pass backend='dask'"
+            "scheduler", f"scheduler: an address ({scheduler!r}) needs backend='dask' (it names "
+            "an existing cluster); drop it, or pass backend='dask'"
         )
 
 

@@ -42,6 +42,9 @@ __all__ = ["DEFAULT_RELATIVE_GAP", "ade_estimate", "infinite_game"]
 #: Default target gap: this fraction of the payoff range ``(ρ_max - ρ_min) / (1 - γ)``.
 DEFAULT_RELATIVE_GAP = 0.01
 
+#: ADE's episodes are cut at the first step ``K`` with ``γ^K`` below this.
+DISCOUNT_CUTOFF = 1e-9
+
 
 def ade_estimate(
     posg: TimingPOSG, ade: ADE, *, episodes: int, seed: int
@@ -53,7 +56,7 @@ def ade_estimate(
     check_type(ade, "ade", ADE)
     episodes = check_int(episodes, "episodes", low=2)
     g, S = posg.gamma, posg.n_states
-    K = max(1, math.ceil(math.log(1e-9) / math.log(g)))
+    K = max(1, math.ceil(math.log(DISCOUNT_CUTOFF) / math.log(g)))
     mapr = posg.map_reward  # (T, S)
     weights = g ** np.arange(K)
     totals = np.empty(episodes)

@@ -31,6 +31,7 @@ from goeformal.countermeasures import ADE, ade_chooser
 from goeformal.eavesdropping import EveModel
 from goeformal.errors import InvalidArgument
 from goeformal.game import (
+    DEFAULT_TOL,
     TimingGame,
     evaluate_history_dependent,
     solve_equilibrium,
@@ -38,7 +39,7 @@ from goeformal.game import (
 )
 from goeformal.scheduling import TimingPolicy
 from goeformal.testing.exact import Bob, ExactLeakage, bob_label, exact_leakage
-from goeformal.testing.oracles import ATOL, exact_posteriors
+from goeformal.testing.oracles import ATOL, LOGLIK_RTOL, exact_posteriors
 
 __all__ = [
     "assert_gap_nonnegative",
@@ -204,7 +205,7 @@ def assert_posteriors_exact(
         )
     if loglik is not None:
         ref = math.log(like)
-        if not abs(loglik - ref) <= 1e-8 * max(1.0, abs(ref)):
+        if not abs(loglik - ref) <= LOGLIK_RTOL * max(1.0, abs(ref)):
             raise AssertionError(
                 f"loglik {loglik!r} != log Pr(y) = {ref!r}\n{where}"
             )
@@ -215,7 +216,7 @@ def assert_gap_nonnegative(
     chooser: Bob,
     *,
     max_gap: float | None = None,
-    tol: float = 1e-7,
+    tol: float = DEFAULT_TOL,
 ) -> float:
     """Assert that Bob's exact guarantee in ``game`` is consistent with the game's value:
     ``gap = value - guarantee >= -tol``, where ``value`` is the certified equilibrium over

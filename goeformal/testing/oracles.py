@@ -36,6 +36,7 @@ from goeformal.errors import InvalidArgument
 
 __all__ = [
     "ATOL",
+    "LOGLIK_RTOL",
     "ZERO_ATOL",
     "PathLeakage",
     "all_timing_policies",
@@ -67,6 +68,8 @@ __all__ = [
 ATOL = 1e-9
 #: "Exactly zero" for the stationary PP leakage (the brief's 1e-12).
 ZERO_ATOL = 1e-12
+#: Relative agreement of a log-likelihood with the log of an enumerated probability.
+LOGLIK_RTOL = 1e-8
 
 
 def leak_tol(h_mu: float, atol: float = ATOL) -> float:
@@ -442,7 +445,7 @@ def path_leakage_distribution(
             value = leakage_of(rows, h)
             if n >= D:
                 guess = rows[D]
-                tied = np.flatnonzero(guess >= guess.max() - 1e-9)
+                tied = np.flatnonzero(guess >= guess.max() - ATOL)
                 correct = (float(J[D, tied].min()), float(J[D, tied].max()))
         out[pattern] = PathLeakage(float(J[0].sum()), value, correct)
     return out

@@ -30,6 +30,7 @@ from goeformal.chains import MarkovSource, mixing_time
 from goeformal.testing.assertions import assert_posteriors_exact
 from goeformal.testing.oracles import (
     ATOL,
+    LOGLIK_RTOL,
     ZERO_ATOL,
     all_timing_policies,
     average_reward,
@@ -191,7 +192,16 @@ def cyclic_masses(labels, mu0) -> np.ndarray:
     return np.bincount(np.asarray(labels), weights=np.asarray(mu0), minlength=d)
 
 
-def periodic_limit_leakage(P, mu0, labels, mu, tol: float = 1e-13, cap: int = 20_000):
+#: Convergence of ``μ0 P^m`` to its limit cycle in :func:`periodic_limit_leakage`.
+LIMIT_CYCLE_TOL = 1e-13
+
+#: Agreement of ``L_E`` at step ``N`` with the limit cycle's leakage (the cycle is
+#: reached to ``LIMIT_CYCLE_TOL`` in the law, which moves the entropy by more).
+LIMIT_ATOL = 1e-8
+
+
+def periodic_limit_leakage(P, mu0, labels, mu, tol: float = LIMIT_CYCLE_TOL,
+                           cap: int = 20_000):
     """``(N, L_inf)``: ``N`` such that ``μ0 P^m`` has converged (to ``tol``) to its limit
     cycle ``ν_0..ν_{d-1}`` for ``m >= N - d``, and ``L_inf = max_r 1 - H(ν_r) / H(μ)``,
     the limit of ``L_E(n; D)`` for ``D >= d - 1`` (computed here)."""
@@ -225,13 +235,14 @@ def prop_periodic_dichotomy(
     policy = periodic(period, source.n_states, period)
     y = np.arange(N + 1) % period == 0
     L = trace(ev.EveModel(source, policy), y, D).leakage
-    assert abs(L[-1] - L_inf) <= 1e-8, f"L(N={N}) = {L[-1]!r} but the limit cycle gives {L_inf!r}"
+    assert abs(L[-1] - L_inf) <= LIMIT_ATOL, (
+        f"L(N={N}) = {L[-1]!r} but the limit cycle gives {L_inf!r}")
     masses = cyclic_masses(labels, source.mu0)
-    balanced = bool(np.abs(masses - 1.0 / d).max() <= 1e-12)
+    balanced = bool(np.abs(masses - 1.0 / d).max() <= ZERO_ATOL)
     if balanced:
-        assert abs(L_inf) <= 1e-9, f"balanced class masses {masses} but L_inf = {L_inf!r}"
+        assert abs(L_inf) <= ATOL, f"balanced class masses {masses} but L_inf = {L_inf!r}"
     else:
-        assert L_inf > 1e-9, f"unbalanced class masses {masses} but L_inf = {L_inf!r} <= 0"
+        assert L_inf > ATOL, f"unbalanced class masses {masses} but L_inf = {L_inf!r} <= 0"
 
 
 def pp_tail_leakage(source: MarkovSource, period: int, D: int, n: int, window: int) -> float:
@@ -283,7 +294,7 @@ def prop_per_step_hmm_exact(
     )
     err = float(np.abs(post - want).max())
     assert err <= ATOL, f"per-step HMM off the exact posteriors by {err:.3g}"
-    assert abs(loglik - math.log(like)) <= 1e-8 * max(1.0, abs(math.log(like)))
+    assert abs(loglik - math.log(like)) <= LOGLIK_RTOL * max(1.0, abs(math.log(like)))
 
 
 def prop_per_step_joint_law(model, n: int, *, builder: Callable = ev.per_step_hmm) -> None:
@@ -476,10 +487,17 @@ def prop_entropy_tau(problem, policy, *, metrics: Callable = sch.policy_metrics)
 # =========================================================================== MPI
 
 
+#: Round-off of MPI's values, which are of order ``1 / (1 - γ)``, in units of that order.
+VALUE_ROUNDOFF = 1e-12
+
+#: Round-off of a discounted value from the start computed two ways (``/ (1 - γ)``).
+DISCOUNTED_ROUNDOFF = 1e-10
+
+
 def mpi_tolerance_bound(problem, tol: float) -> float:
     """``||T V - V|| < (1 + γ) tol / 2`` after the MacQueen midpoint shift, plus the
     round-off of values of order ``1 / (1 - γ)``."""
-    return (1.0 + problem.gamma) * tol / 2 + 1e-12 / (1.0 - problem.gamma)
+    return (1.0 + problem.gamma) * tol / 2 + VALUE_ROUNDOFF / (1.0 - problem.gamma)
 
 
 def prop_mpi_bellman(problem, *, solver: Callable = sch.solve_mpi, tol: float = sch.DEFAULT_TOL):
@@ -489,7 +507,8 @@ def prop_mpi_bellman(problem, *, solver: Callable = sch.solve_mpi, tol: float = 
     r = bellman_residual(P, problem.beta, problem.gamma, problem.t_max, res.values)
     bound = mpi_tolerance_bound(problem, tol)
     assert r <= bound, f"Bellman residual {r:.3g} > {bound:.3g}"
-    assert abs(res.bellman_residual - r) <= 1e-12 + 1e-9 * r, "reported residual is not T V - V"
+    assert abs(res.bellman_residual - r) <= VALUE_ROUNDOFF + ATOL * r, (
+        "reported residual is not T V - V")
 
 
 
@@ -499,7 +518,7 @@ def prop_mpi_optimal_discounted(problem, *, solver: Callable = sch.solve_mpi) ->
     res = solver(problem)
     P, mu0, b, g = problem.source.P, problem.source.mu0, problem.beta, problem.gamma
     v = discounted_from_start(P, mu0, b, g, res.policy.sigma)
-    slack = 2 * sch.DEFAULT_TOL + 1e-10 / (1 - g)
+    slack = 2 * sch.DEFAULT_TOL + DISCOUNTED_ROUNDOFF / (1 - g)
     for sig in all_timing_policies(problem.n_states, problem.t_max):
         w = discounted_from_start(P, mu0, b, g, sig)
         assert v >= w - slack, f"MPI σ={res.policy.sigma.tolist()} value {v!r} < σ={sig} {w!r}"
@@ -510,7 +529,7 @@ def prop_mpi_beats_periodic_discounted(problem, *, solver: Callable = sch.solve_
     res = solver(problem)
     P, mu0, b, g = problem.source.P, problem.source.mu0, problem.beta, problem.gamma
     v = discounted_from_start(P, mu0, b, g, res.policy.sigma)
-    slack = 2 * sch.DEFAULT_TOL + 1e-10 / (1 - g)
+    slack = 2 * sch.DEFAULT_TOL + DISCOUNTED_ROUNDOFF / (1 - g)
     for T in range(1, problem.t_max + 1):
         w = discounted_from_start(P, mu0, b, g, np.full(problem.n_states, T))
         assert v >= w - slack, f"MPI value {v!r} < PP(T={T}) value {w!r}"

@@ -77,6 +77,12 @@ __all__ = [
 
 EPSILONS = (1e-2, 1e-3, 1e-4, 1e-6)
 
+#: A chain counts as having a non-degenerate stationary law above this entropy (bits).
+MIN_ENTROPY = 1e-9
+
+#: Round-off guard of the integer root ``floor(limit ** (1 / n))``.
+ROOT_ROUNDOFF = 1e-9
+
 # so that settings.load_profile("goeformal-ci") works wherever the strategies are used
 register_profiles()
 
@@ -293,7 +299,7 @@ class EveCase:
 
 def _has_entropy(chain: Chain, mu0: np.ndarray) -> bool:
     try:
-        return MarkovSource(chain.P, mu0).stationary_entropy > 1e-9
+        return MarkovSource(chain.P, mu0).stationary_entropy > MIN_ENTROPY
     except ValueError:
         return False
 
@@ -380,7 +386,7 @@ def scheduling_cases(
     ``t_max`` with ``t_max^|S| <= policies_limit`` (exhaustive search stays cheap)."""
     chain = draw(chains if chains is not None else st.one_of(ergodic_chains(), with_zeros_chains()))
     mu0 = draw(distributions(chain.n))
-    cap = max(1, min(t_max_max, int(np.floor(policies_limit ** (1 / chain.n) + 1e-9))))
+    cap = max(1, min(t_max_max, int(np.floor(policies_limit ** (1 / chain.n) + ROOT_ROUNDOFF))))
     return SchedulingCase(
         chain,
         tuple(float(x) for x in mu0),
