@@ -6,10 +6,10 @@ handful enter an equilibrium's support. The double oracle (McMahan, Gordon & Blu
 2003) solves the game over a small *working set* of policies and adds best responses
 until neither player can improve (``proofs/double_oracle.md``):
 
-* **restricted master**: the compact LP over the working set (:class:`EpigraphMaster`, one
-  highspy model warm-started by each new policy, whose exact tables come from
-  :func:`game_tables` with ``policies=``) gives Bob's mixture ``x`` and Eve's
-  behavioural ``q``;
+* **restricted master**: the compact LP over the working set
+  (:class:`~goeformal.game.lp.EpigraphMaster`, one highspy model warm-started by each new
+  policy, whose exact tables come from :func:`game_tables` with ``policies=``) gives
+  Bob's mixture ``x`` and Eve's behavioural ``q``;
 * **Eve's side**: her best response to ``x`` is her MAP guess per information set, which
   the master's epigraph already contains; Bob's *guarantee* ``R·x − ε Σ max_s J_x`` is
   the lower bound. Eve's ``q`` is extended to every pattern that *any* Bob strategy can
@@ -50,6 +50,7 @@ from goeformal.game.lp import (
     DEFAULT_TOL,
     Certificate,
     CertifiedResult,
+    EpigraphMaster,
     _make_certificate,
 )
 from goeformal.game.model import (
@@ -79,7 +80,6 @@ __all__ = [
     "HISTORY_BOUND_MAX_SEQUENCES",
     "BestResponse",
     "DoubleOracleEquilibrium",
-    "EpigraphMaster",
     "PullGraph",
     "best_pure_policy",
     "payoff_scale",
@@ -684,67 +684,6 @@ def _check_initial(game: TimingGame, initial: ArrayLike | None) -> list[tuple[in
                                   f"initial: intervals must lie in 1..t_max={game.t_max}")
         pols = [tuple(int(v) for v in row) for row in arr]
     return list(dict.fromkeys(pols))
-
-
-#: Primal and dual feasibility tolerance of the master LP: HiGHS's default 1e-7 leaves
-#: errors of that order in Bob's mixture (measured: the compact LP's guarantee 1.7e-7 below
-#: its objective on a 27-policy game); 1e-10 keeps the guarantee within 1e-12.
-MASTER_TOLERANCE = 1e-10
-
-
-class EpigraphMaster:
-    """A restricted compact LP over columns added one at a time, in one highspy model that
-    each new column warm-starts: ``max Σ_c x_c R_c − ε Σ_i u_i`` s.t.
-    ``Σ_c x_c J_c[i, s] ≤ u_i`` for every row ``(i, s)`` and ``Σ_c x_c = 1``
-    (``proofs/compact_lp.md``). A column is a pure strategy of Bob: a stationary ``σ``
-    here, or a pure plan of Bob's tree (the column generation of
-    :mod:`goeformal.game.sequence` builds the same model), given by its reward ``R_c`` and
-    its joint ``J_c`` over ``K`` observations and ``S`` states.
-
-    Feasibility tolerances :data:`MASTER_TOLERANCE`."""
-
-    def __init__(self, n_observations: int, n_states: int, epsilon: float) -> None:
-        import highspy
-
-        self.hs = highspy
-        K, S = n_observations, n_states
-        self.K, self.KS = K, K * S
-        KS = self.KS
-        inf = highspy.kHighsInf
-        with quiet_stdout():
-            h = highspy.Highs()
-        h.setOptionValue("output_flag", False)
-        h.setOptionValue("primal_feasibility_tolerance", MASTER_TOLERANCE)
-        h.setOptionValue("dual_feasibility_tolerance", MASTER_TOLERANCE)
-        h.addRows(KS, np.full(KS, -inf), np.zeros(KS), 0, np.zeros(KS, dtype=np.int32),
-                  np.empty(0, dtype=np.int32), np.empty(0))
-        h.addRow(1.0, 1.0, 0, np.empty(0, dtype=np.int32), np.empty(0))
-        starts = np.arange(0, KS, S, dtype=np.int32)  # u_i: cost -ε, -1 in its S rows
-        h.addCols(K, np.full(K, -epsilon), np.full(K, -inf), np.full(K, inf), KS, starts,
-                  np.arange(KS, dtype=np.int32), -np.ones(KS))
-        h.changeObjectiveSense(highspy.ObjSense.kMaximize)
-        self.h = h
-
-    def add(self, reward: float, joint: NDArray[np.float64]) -> None:
-        """Add a column: its reward and its joint, shape ``(K, S)`` or ``(K S,)``."""
-        col = np.asarray(joint, dtype=float).ravel()
-        nz = np.flatnonzero(col)
-        self.h.addCol(float(reward), 0.0, self.hs.kHighsInf, nz.size + 1,
-                      np.append(nz, self.KS).astype(np.int32), np.append(col[nz], 1.0))
-
-    def solve(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-        """``(x, λ, objective)``: the mixture over the columns (normalised) and the
-        epigraph multipliers, shape ``(K, S)``."""
-        with quiet_stdout():
-            self.h.run()
-        status = self.h.getModelStatus()
-        if status != self.hs.HighsModelStatus.kOptimal:
-            raise RuntimeError(f"master LP not solved: {self.h.modelStatusToString(status)}")
-        sol = self.h.getSolution()
-        x = np.clip(np.asarray(sol.col_value)[self.K:], 0.0, None)
-        lam = np.clip(np.asarray(sol.row_dual)[: self.KS], 0.0, None)
-        return (x / x.sum(), lam.reshape(self.K, -1),
-                float(self.h.getInfo().objective_function_value))
 
 
 class _WorkingSet:

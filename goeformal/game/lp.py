@@ -13,7 +13,9 @@ Two exact LPs, one value:
   her MAP guess per observation, so the value is
   ``max_x  R'x - ε sum_{t,o} max_s sum_σ x_σ W_σ[t, o, s]``, an LP with one epigraph
   variable ``u_{t,o}`` per observation: size polynomial in Bob's policy count (still
-  ``T_max^|S|``: Theorem 1's exponential growth), not in Eve's rule count.
+  ``T_max^|S|``: Theorem 1's exponential growth), not in Eve's rule count. Its restricted
+  form over columns added one at a time, :class:`EpigraphMaster`, is the master of the
+  double oracle and of the sequence form's column generation.
 
 Every equilibrium carries a :class:`Certificate` computed from the returned strategies
 alone (no trust in the solver): Bob's guarantee ``min_g u(x, g)``, Eve's guarantee
@@ -47,6 +49,7 @@ __all__ = [
     "DEFAULT_TOL",
     "Certificate",
     "CertifiedResult",
+    "EpigraphMaster",
     "Equilibrium",
     "MatrixGameSolution",
     "PayoffMatrix",
@@ -473,3 +476,66 @@ def solve_compact(
     dual = float(norm.dual_value)
     cert = certify(tables, primal, xs, q, primal=primal, dual=dual, tol=tol)
     return Equilibrium(primal, xs, q, cert, tables, "compact", solver, status)
+
+
+#: Primal and dual feasibility tolerance of the master LP: HiGHS's default 1e-7 leaves
+#: errors of that order in Bob's mixture (measured: the compact LP's guarantee 1.7e-7 below
+#: its objective on a 27-policy game); 1e-10 keeps the guarantee within 1e-12.
+MASTER_TOLERANCE = 1e-10
+
+
+class EpigraphMaster:
+    """A restricted compact LP over columns added one at a time, in one highspy model that
+    each new column warm-starts: ``max Σ_c x_c R_c − ε Σ_i u_i`` s.t.
+    ``Σ_c x_c J_c[i, s] ≤ u_i`` for every row ``(i, s)`` and ``Σ_c x_c = 1``
+    (``proofs/compact_lp.md``). A column is a pure strategy of Bob, given by its reward
+    ``R_c`` and its joint ``J_c`` over ``K`` observations and ``S`` states: a stationary
+    ``σ`` in the double oracle (:mod:`goeformal.game.double_oracle`), a pure plan of Bob's
+    tree in the sequence form's column generation (:mod:`goeformal.game.sequence`, columns
+    ``(R·r, J r)``). Its value is a lower bound on the full LP's, and the multipliers ``λ``
+    of its epigraph rows price the next column (Eve's ``q``, unnormalised).
+
+    Feasibility tolerances :data:`MASTER_TOLERANCE`."""
+
+    def __init__(self, n_observations: int, n_states: int, epsilon: float) -> None:
+        import highspy
+
+        self.hs = highspy
+        K, S = n_observations, n_states
+        self.K, self.KS = K, K * S
+        KS = self.KS
+        inf = highspy.kHighsInf
+        with quiet_stdout():
+            h = highspy.Highs()
+        h.setOptionValue("output_flag", False)
+        h.setOptionValue("primal_feasibility_tolerance", MASTER_TOLERANCE)
+        h.setOptionValue("dual_feasibility_tolerance", MASTER_TOLERANCE)
+        h.addRows(KS, np.full(KS, -inf), np.zeros(KS), 0, np.zeros(KS, dtype=np.int32),
+                  np.empty(0, dtype=np.int32), np.empty(0))
+        h.addRow(1.0, 1.0, 0, np.empty(0, dtype=np.int32), np.empty(0))
+        starts = np.arange(0, KS, S, dtype=np.int32)  # u_i: cost -ε, -1 in its S rows
+        h.addCols(K, np.full(K, -epsilon), np.full(K, -inf), np.full(K, inf), KS, starts,
+                  np.arange(KS, dtype=np.int32), -np.ones(KS))
+        h.changeObjectiveSense(highspy.ObjSense.kMaximize)
+        self.h = h
+
+    def add(self, reward: float, joint: NDArray[np.float64]) -> None:
+        """Add a column: its reward and its joint, shape ``(K, S)`` or ``(K S,)``."""
+        col = np.asarray(joint, dtype=float).ravel()
+        nz = np.flatnonzero(col)
+        self.h.addCol(float(reward), 0.0, self.hs.kHighsInf, nz.size + 1,
+                      np.append(nz, self.KS).astype(np.int32), np.append(col[nz], 1.0))
+
+    def solve(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+        """``(x, λ, objective)``: the mixture over the columns (normalised) and the
+        epigraph multipliers, shape ``(K, S)``."""
+        with quiet_stdout():
+            self.h.run()
+        status = self.h.getModelStatus()
+        if status != self.hs.HighsModelStatus.kOptimal:
+            raise RuntimeError(f"master LP not solved: {self.h.modelStatusToString(status)}")
+        sol = self.h.getSolution()
+        x = np.clip(np.asarray(sol.col_value)[self.K:], 0.0, None)
+        lam = np.clip(np.asarray(sol.row_dual)[: self.KS], 0.0, None)
+        return (x / x.sum(), lam.reshape(self.K, -1),
+                float(self.h.getInfo().objective_function_value))

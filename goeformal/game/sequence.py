@@ -56,6 +56,7 @@ from goeformal.game.lp import (
     DEFAULT_TOL,
     Certificate,
     CertifiedResult,
+    EpigraphMaster,
     _epigraph_matrix,
     _make_certificate,
 )
@@ -568,26 +569,14 @@ def _solve_generation(
     the master's degenerate duals alone make the upper bound tail off. Returns
     ``(r, λ, lower, upper, status)``.
 
-    highspy is used directly, not scipy's ``linprog``, because ``linprog`` rebuilds and
-    re-solves the master from scratch at every column (measured: most of the time)."""
-    import highspy
-
+    The master is :class:`~goeformal.game.lp.EpigraphMaster` (the double oracle's), on
+    highspy rather than scipy's ``linprog``, because ``linprog`` rebuilds and re-solves the
+    master from scratch at every column (measured: most of the time)."""
     S, K = tree.game.n_states, tree.n_observations
     eps = tree.game.epsilon
     KS = K * S
     coef_q = tree.joint.T.tocsr()  # (n_s, K S): J coefficients per sequence
-    inf = highspy.kHighsInf
-    with quiet_stdout():
-        h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
-    # rows: K S epigraph rows (<= 0), then the convexity row (= 1)
-    h.addRows(KS, np.full(KS, -inf), np.zeros(KS), 0, np.zeros(KS, dtype=np.int32),
-              np.empty(0, dtype=np.int32), np.empty(0))
-    h.addRow(1.0, 1.0, 0, np.empty(0, dtype=np.int32), np.empty(0))
-    for i in range(K):  # u_i: free, cost -ε, -1 in the S rows of observation i
-        h.addCol(-eps, -inf, inf, S, np.arange(i * S, (i + 1) * S, dtype=np.int32),
-                 -np.ones(S))
-    h.changeObjectiveSense(highspy.ObjSense.kMaximize)
+    master = EpigraphMaster(K, S, eps)
     plans: list[NDArray[np.int64]] = []  # each pure plan as its played sequences
     seen: set[bytes] = set()
 
@@ -595,10 +584,7 @@ def _solve_generation(
         played = np.flatnonzero(plan)
         seen.add(played.tobytes())
         plans.append(played)
-        col = np.asarray(tree.joint @ plan).ravel()
-        nz = np.flatnonzero(col)
-        h.addCol(float(tree.reward @ plan), 0.0, inf, nz.size + 1,
-                 np.append(nz, KS).astype(np.int32), np.append(col[nz], 1.0))
+        master.add(float(tree.reward @ plan), np.asarray(tree.joint @ plan))
 
     for q0 in (np.zeros(KS), np.full(KS, eps / S)):  # reward only; a blind Eve
         plan = _backward_induction(tree, tree.reward - coef_q @ q0)[1]
@@ -608,14 +594,8 @@ def _solve_generation(
     lower, upper = -math.inf, math.inf
     x = best_q = None
     for _ in range(MAX_GENERATION_ITERATIONS):
-        with quiet_stdout():
-            h.run()
-        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
-            raise RuntimeError(f"sequence-form master LP not solved: {h.getModelStatus()}")
-        sol = h.getSolution()
-        x = np.clip(np.asarray(sol.col_value)[K:], 0.0, None)
-        lower = float(h.getInfo().objective_function_value)
-        lam = np.clip(np.asarray(sol.row_dual)[:KS], 0.0, None)
+        x, lam_ks, lower = master.solve()
+        lam = lam_ks.ravel()
         centres = [lam] if best_q is None else [SMOOTHING * best_q + (1 - SMOOTHING) * lam, lam]
         for centre in centres:
             value, plan = _backward_induction(tree, tree.reward - coef_q @ centre)
@@ -633,7 +613,7 @@ def _solve_generation(
         add(plan)
     assert x is not None and best_q is not None
     r = np.zeros(tree.n_sequences)
-    for played, weight in zip(plans, x / x.sum(), strict=True):
+    for played, weight in zip(plans, x, strict=True):
         r[played] += weight
     return r, best_q.reshape(K, S), lower, upper, status
 
