@@ -8,7 +8,6 @@ solved here with tight HiGHS tolerances for the value.
 
 from __future__ import annotations
 
-import itertools
 import json
 
 import numpy as np
@@ -175,7 +174,13 @@ def test_double_oracle_equals_compact_lp_and_certificate_checks_out() -> None:
         assert len(tr) == eq.iterations >= 1
         assert [r["working_set"] for r in tr] == list(range(tr[0]["working_set"],
                                                            tr[0]["working_set"] + len(tr)))
-        assert all(b["best_upper"] <= a["best_upper"] for a, b in itertools.pairwise(tr))
+        # every iteration's bounds bracket the true value (the reference LP, not the
+        # solver): the master's value is a lower bound, each best response an upper bound
+        tol = 1e-9 * payoff_scale(game)
+        for r in tr:
+            assert r["lower"] <= hi + tol, (r, lo, hi)
+            assert r["upper"] is None or r["upper"] >= lo - tol, (r, lo, hi)
+            assert r["best_upper"] >= lo - tol, (r, lo, hi)
         assert tr[-1]["best_upper"] - tr[-1]["lower"] <= 1e-9 * payoff_scale(game)
         assert all(r["history_bound"] is None or r["history_bound"] >= eq.value - 1e-9
                    for r in tr)
