@@ -315,6 +315,9 @@ def benchmark(
             "iterations": eq_s.iterations if do else None,
             "working_set": eq_s.working_set if do else None,
             "method_fallback": method_fallback,
+            # a double oracle stopped by its time limit says so here (its certificate fails)
+            "status_stationary": eq_s.status,
+            "message_stationary": eq_s.message,
         },
     }
 
