@@ -5,16 +5,19 @@ not), and the public strategies (they draw what they promise)."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import linprog
 
 from goeformal.chains import MarkovSource, is_irreducible, period, stationary_distribution
 from goeformal.countermeasures import ADE, BobController, make_eve_tracker
 from goeformal.eavesdropping import EveModel, EveTracker, leakage_from_beliefs, smooth, track
 from goeformal.errors import InvalidArgument
-from goeformal.game import TimingGame, evaluate_history_dependent, solve_equilibrium
+from goeformal.game import TimingGame, solve_equilibrium
 from goeformal.scheduling import TimingPolicy
 from goeformal.testing import (
     ExactLeakage,
@@ -235,18 +238,114 @@ def test_posteriors_exact_catches_a_wrong_smoother():
         assert_posteriors_exact(model, np.array([1, 0, 0, 0], dtype=bool), smooth)
 
 
-def test_gap_against_the_history_equilibrium():
+def _pure_history_strategies(N: int, S: int, T: int, a: int = 0) -> list:
+    """Every pure history-dependent Bob below a pull at step ``a`` as ``(τ, {s': sub})``
+    trees (a choice only matters while another pull can follow, ``a ≤ N - 2``)."""
+    if a > N - 2:
+        return [(1, {})]
+    out = []
+    for tau in range(1, T + 1):
+        if a + tau > N - 1:
+            out.append((tau, {}))
+            continue
+        subs = _pure_history_strategies(N, S, T, a + tau)
+        out += [(tau, dict(enumerate(c))) for c in itertools.product(subs, repeat=S)]
+    return out
+
+
+def _brute_force_game(P, mu0, N, D, beta, eps, T, chooser):
+    """By enumeration of every state path, from the definitions (docs/game.md): Bob pulls
+    at 0 and then ``τ`` steps after each pull while within ``0..N-1``; step ``t`` pays
+    ``1 - β`` at a pull, else ``max_j (P^Δ)[s_k, j]`` (his MAP estimate from the last
+    pull ``k``, ``Δ = t - t_k``); Eve guesses ``s(t)`` from the pull times ``≤ min(t + D,
+    N - 1)``; Bob's payoff is his reward ``- ε`` Eve's expected number of correct guesses.
+    Returns ``(value, guarantee of chooser)``: the value is the LP over mixtures of all pure
+    history-dependent Bobs (scipy's linprog), the guarantee ``chooser``'s payoff against
+    Eve's best response."""
+    P, mu0 = np.asarray(P, float), np.asarray(mu0, float)
+    S = len(mu0)
+    Pw = [np.linalg.matrix_power(P, k) for k in range(N + 1)]
+
+    def play(pick):  # pick(times, states) -> τ; returns (reward, {(t, o): law of s(t)})
+        reward, joint = 0.0, {}
+        for path in itertools.product(range(S), repeat=N):
+            p = mu0[path[0]] * np.prod([P[i, j] for i, j in itertools.pairwise(path)])
+            if p == 0:
+                continue
+            times = [0]
+            while True:
+                tau = pick(tuple(times), tuple(path[t] for t in times))
+                if times[-1] + tau > N - 1:
+                    break
+                times.append(times[-1] + tau)
+            for t in range(N):
+                last = max(v for v in times if v <= t)
+                reward += p * ((1 - beta) if t == last else Pw[t - last][path[last]].max())
+                o = tuple(v for v in times if v <= min(t + D, N - 1))
+                joint.setdefault((t, o), np.zeros(S))[path[t]] += p
+        return reward, joint
+
+    def tree_pick(tree):
+        def pick(times, states):
+            node = tree[states[0]]
+            for s in states[1:]:
+                node = node[1][s]
+            return node[0]
+        return pick
+
+    plays = [play(tree_pick(dict(enumerate(c)))) for c in itertools.product(
+        _pure_history_strategies(N, S, T), repeat=S)]
+    rew, guar = play(chooser)
+    guarantee = rew - eps * sum(v.max() for v in guar.values())
+    cells = sorted({k for _, j in plays for k in j})
+    B, K = len(plays), len(cells)
+    A = np.zeros((K * S, B + K))  # Σ_b x_b J_b[(t,o), s] - z_(t,o) <= 0
+    for b, (_, j) in enumerate(plays):
+        for k, c in enumerate(cells):
+            if c in j:
+                A[k * S:(k + 1) * S, b] = j[c]
+    for k in range(K):
+        A[k * S:(k + 1) * S, B + k] = -1.0
+    res = linprog(np.concatenate([[-r for r, _ in plays], np.full(K, eps)]),
+                  A_ub=A, b_ub=np.zeros(K * S),
+                  A_eq=np.concatenate([np.ones(B), np.zeros(K)])[None], b_eq=[1.0],
+                  bounds=[(0, None)] * B + [(None, None)] * K, method="highs")
+    assert res.status == 0, res.message
+    return -res.fun, guarantee
+
+
+GAP_GAMES = [  # (P, N, D, chooser): tiny games, |S| = 2, T_max = 2
+    ([[0.9, 0.1], [0.2, 0.8]], 3, 1, lambda t, s: (2, 1)[s[-1]]),
+    ([[0.9, 0.1], [0.2, 0.8]], 3, 0, lambda t, s: 1),
+    ([[0.6, 0.4], [0.3, 0.7]], 4, 1, lambda t, s: 1 + len(t) % 2),
+    ([[0.7, 0.3], [0.5, 0.5]], 4, 2, lambda t, s: (1, 2)[s[-1]]),
+]
+
+
+@pytest.mark.parametrize("case", range(len(GAP_GAMES)))
+def test_gap_against_a_brute_force_history_game(case):
+    P, N, D, chooser = GAP_GAMES[case]
+    src = MarkovSource(P)
+    beta, eps = 0.5, 1.0
+    g = TimingGame(src, horizon=N, D=D, beta=beta, epsilon=eps, t_max=2)
+    value, guarantee = _brute_force_game(P, src.mu0, N, D, beta, eps, 2, chooser)
+    assert value >= guarantee - 1e-9  # a pure Bob is one of the mixtures
+    want = value - guarantee
+    gap = assert_gap_nonnegative(g, chooser)
+    assert abs(gap - want) <= 1e-7, (gap, want, value, guarantee)
+    if want > 1e-6:  # the check can fail: a bound below the true gap is refused
+        with pytest.raises(AssertionError, match="max_gap"):
+            assert_gap_nonnegative(g, chooser, max_gap=want / 2)
+    assert_gap_nonnegative(g, chooser, max_gap=want + 1e-6)
+
+
+def test_gap_of_a_timing_policy_matches_its_chooser():
     src = MarkovSource([[0.9, 0.1], [0.2, 0.8]])
-    g = TimingGame(src, horizon=4, D=1, beta=0.5, epsilon=1.0, t_max=3)
-    value = solve_equilibrium(g, bob="history").value
-    mpi_like = TimingPolicy([3, 1], 3)
-    want = value - evaluate_history_dependent(
-        g, lambda t, s: (3, 1)[s[-1]]
-    ).guaranteed_payoff
-    gap = assert_gap_nonnegative(g, mpi_like)
-    assert abs(gap - want) <= 1e-9 and gap > 0.1
-    with pytest.raises(AssertionError, match="max_gap"):
-        assert_gap_nonnegative(g, mpi_like, max_gap=gap / 2)
+    g = TimingGame(src, horizon=3, D=1, beta=0.5, epsilon=1.0, t_max=2)
+    value, guarantee = _brute_force_game(src.P, src.mu0, 3, 1, 0.5, 1.0, 2,
+                                         lambda t, s: (2, 1)[s[-1]])
+    gap = assert_gap_nonnegative(g, TimingPolicy([2, 1], 2))
+    assert abs(gap - (value - guarantee)) <= 1e-7
 
 
 def test_negative_gap_is_reported(monkeypatch):
