@@ -11,14 +11,17 @@ leakage) once ``my_countermeasure`` is MPI's ``σ`` (the tutorial's next block).
 from __future__ import annotations
 
 import importlib.metadata
+import os
 import re
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
 
-TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorials" / "testing.md"
+ROOT = Path(__file__).resolve().parents[1]
+TUTORIAL = ROOT / "docs" / "tutorials" / "testing.md"
 _BLOCK = re.compile(r"^```python\n(.*?)^```$", re.S | re.M)
 
 
@@ -29,20 +32,37 @@ def _block(first_line: str) -> str:
     return found[0]
 
 
-def _plugin_args() -> list[str]:
-    """Load the plugin by its entry point when goeformal is installed with it (``pip
-    install``), else by module name (a checkout whose metadata predates the entry point)."""
-    eps = importlib.metadata.entry_points(group="pytest11")
-    if any(ep.name == "goeformal" and ep.value == "goeformal.testing.plugin" for ep in eps):
-        return []
-    return ["-p", "goeformal.testing.plugin"]
+def _env() -> dict[str, str]:
+    """The environment minus anything that would stop pytest from autoloading plugins:
+    every run below loads the plugin through its ``pytest11`` entry point, never ``-p``."""
+    return {k: v for k, v in os.environ.items() if k != "PYTEST_DISABLE_PLUGIN_AUTOLOAD"}
 
 
 def _pytest(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *_plugin_args(), *args],
-        cwd=tmp_path, capture_output=True, text=True, timeout=600,
+        [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *args],
+        cwd=tmp_path, capture_output=True, text=True, timeout=600, env=_env(),
     )
+
+
+def test_the_installed_distribution_declares_the_entry_point():
+    """``pip install goeformal`` registers the plugin: the installed metadata has the
+    ``pytest11`` entry point ``goeformal = goeformal.testing.plugin``, as pyproject.toml
+    declares, and it is the distribution this checkout's package belongs to."""
+    try:
+        dist = importlib.metadata.distribution("goeformal")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - a bare checkout
+        pytest.skip("goeformal is not installed (pip install -e .)")
+    ours = [ep for ep in dist.entry_points if ep.group == "pytest11"]
+    assert [(ep.name, ep.value) for ep in ours] == [("goeformal", "goeformal.testing.plugin")]
+    assert any(ep.name == "goeformal" and ep.value == "goeformal.testing.plugin"
+               for ep in importlib.metadata.entry_points(group="pytest11"))
+    with (ROOT / "pyproject.toml").open("rb") as f:
+        declared = tomllib.load(f)["project"]["entry-points"]["pytest11"]
+    assert declared == {"goeformal": "goeformal.testing.plugin"}
+    import goeformal
+
+    assert Path(goeformal.__file__).resolve().parent == ROOT / "goeformal"
 
 
 def test_the_tutorial_file_passes_for_pp_and_fails_for_mpi(tmp_path):
@@ -66,8 +86,11 @@ def test_the_tutorial_file_passes_for_pp_and_fails_for_mpi(tmp_path):
 
 
 def test_help_shows_the_option(tmp_path):
+    """No ``-p``: pytest finds the plugin by its entry point (from a folder outside the
+    checkout, so no conftest can load it)."""
     res = _pytest(tmp_path, "--help")
-    assert res.returncode == 0 and "--goeformal-profile" in res.stdout
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "--goeformal-profile" in res.stdout, res.stdout
 
 
 def test_profiles_are_left_alone_unless_asked(tmp_path):
@@ -102,11 +125,12 @@ def test_loads_without_hypothesis(tmp_path):
         "sys.exit(code)\n"
     )
     base = [sys.executable, "-c", code, "-p", "no:cacheprovider", "-p", "no:hypothesispytest",
-            *_plugin_args(), "test_x.py", "-q"]
-    run = subprocess.run(base, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+            "test_x.py", "-q"]
+    run = subprocess.run(base, cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                         env=_env())
     assert run.returncode == 0, run.stdout + run.stderr
     asked = subprocess.run([*base, "--goeformal-profile=ci"], cwd=tmp_path,
-                           capture_output=True, text=True, timeout=300)
+                           capture_output=True, text=True, timeout=300, env=_env())
     assert asked.returncode != 0 and "need hypothesis" in asked.stderr, asked.stderr
 
 
