@@ -8,6 +8,7 @@ Usage (from the repository root)::
                                               # -> benchmarks/hsvi.json, docs/img/hsvi_bounds.png
     python benchmarks/hsvi.py --plot          # re-draw the figure from benchmarks/hsvi.json
     python benchmarks/hsvi.py --point 0.9 1.0 # one point, JSON on stdout
+    python benchmarks/hsvi.py --ade-only      # re-measure only the ADE entries
 
 Instance: ``paper_chain(30, 32)`` (the default inverse reading of θ), ``T_max = 10``,
 ``β = 1``; target gap 1 % of the payoff range ``(ρ_max - ρ_min)/(1 - γ)``; HSVI's time limit
@@ -49,6 +50,28 @@ def run_point(gamma: float, epsilon: float, time_limit: float) -> dict:
     return out
 
 
+def rerun_ade(results: list[dict]) -> None:
+    """Re-measure only the ADE entries of ``results`` in place (same episodes and seed;
+    HSVI, MPI and PP untouched), with their wall time in ``ade["seconds"]``."""
+    from goeformal.chains import paper_chain
+    from goeformal.game import TimingPOSG
+    from goeformal.scheduling import TimingPolicy
+    from goeformal.studies.infinite import ade_guarantee
+
+    source = paper_chain(30, 32)
+    for r in results:
+        g, a = r["game"], r["ade"]
+        posg = TimingPOSG(source, gamma=g["gamma"], beta=g["beta"], epsilon=g["epsilon"],
+                          t_max=g["t_max"])
+        sigma = TimingPolicy(r["mpi"]["sigma"], t_max=g["t_max"])
+        t0 = time.perf_counter()
+        new = ade_guarantee(posg, sigma, period=a["period"], l_min=a["l_min"],
+                            l_max=a["l_max"], episodes=a["episodes"], seed=0)
+        r["ade"] = {**new, "seconds": time.perf_counter() - t0}
+        print(f"γ={g['gamma']} ε={g['epsilon']}: ADE {new['estimate']:.4f} "
+              f"± {2 * new['stderr']:.4f} (2 s.e.), {r['ade']['seconds']:.1f} s", flush=True)
+
+
 def plot(results: list[dict]) -> Path:
     from matplotlib.figure import Figure
 
@@ -76,7 +99,14 @@ def main() -> None:
     ap.add_argument("--point", nargs=2, type=float, metavar=("GAMMA", "EPSILON"))
     ap.add_argument("--time-limit", type=float, default=TIME_LIMIT)
     ap.add_argument("--plot", action="store_true")
+    ap.add_argument("--ade-only", action="store_true",
+                    help="re-measure only the ADE entries of benchmarks/hsvi.json")
     args = ap.parse_args()
+    if args.ade_only:
+        results = json.loads(RESULT.read_text())
+        rerun_ade(results)
+        RESULT.write_text(json.dumps(results, indent=1))
+        return
     if args.point:
         json.dump(run_point(*args.point, args.time_limit), sys.stdout)
         return

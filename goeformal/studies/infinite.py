@@ -19,6 +19,7 @@ the same discounted game (``docs/game.md`` §9):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -27,6 +28,7 @@ from goeformal._validation import check_int, check_real, check_type
 from goeformal.chains import MarkovSource, sample_path
 from goeformal.countermeasures import ADE, BobController
 from goeformal.eavesdropping import track
+from goeformal.errors import InvalidArgument
 from goeformal.game import (
     HSVIResult,
     Progress,
@@ -35,9 +37,20 @@ from goeformal.game import (
     periodic_values,
     solve_hsvi,
 )
-from goeformal.scheduling import DEFAULT_GAMMA, SchedulingProblem, schedule_baselines
+from goeformal.scheduling import (
+    DEFAULT_GAMMA,
+    SchedulingProblem,
+    TimingPolicy,
+    schedule_baselines,
+)
 
-__all__ = ["DEFAULT_RELATIVE_GAP", "ade_estimate", "infinite_game"]
+__all__ = [
+    "DEFAULT_RELATIVE_GAP",
+    "ade_estimate",
+    "ade_guarantee",
+    "infinite_game",
+    "refuse_finite_options",
+]
 
 #: Default target gap: this fraction of the payoff range ``(ρ_max - ρ_min) / (1 - γ)``.
 DEFAULT_RELATIVE_GAP = 0.01
@@ -55,6 +68,7 @@ def ade_estimate(
     check_type(posg, "posg", TimingPOSG)
     check_type(ade, "ade", ADE)
     episodes = check_int(episodes, "episodes", low=2)
+    seed = check_int(seed, "seed", low=0)
     g, S = posg.gamma, posg.n_states
     K = max(1, math.ceil(math.log(DISCOUNT_CUTOFF) / math.log(g)))
     mapr = posg.map_reward  # (T, S)
@@ -83,6 +97,38 @@ def ade_estimate(
     return {"estimate": float(totals.mean()),
             "stderr": float(totals.std(ddof=1) / math.sqrt(episodes)),
             "episodes": episodes, "steps": K}
+
+
+def ade_guarantee(
+    posg: TimingPOSG,
+    sigma: TimingPolicy,
+    *,
+    period: int,
+    l_min: float,
+    l_max: float,
+    episodes: int,
+    seed: int,
+) -> dict[str, Any]:
+    """ADE (Alg. 1) built for this game and its :func:`ade_estimate`, JSON-ready.
+
+    ADE gets ``D = 0``, the game's delay (Eve is scored on ``s(t)`` right after
+    ``y(t)``), so it switches on predictions of ``L_E(n; 0)``, not on those of ADE's
+    default ``D``; ``eve="aware"``, ``sigma`` and ``period`` are its other inputs.
+    """
+    ade = ADE(sigma, period=period, l_min=l_min, l_max=l_max, D=0, eve="aware")
+    return {**ade_estimate(posg, ade, episodes=episodes, seed=seed), "l_min": l_min,
+            "l_max": l_max, "eve": "aware", "D": 0, "period": period}
+
+
+def refuse_finite_options(options: Mapping[str, object]) -> None:
+    """Refuse the finite game's options in the infinite game: every name in ``options``
+    whose value is not ``None`` raises :class:`~goeformal.errors.InvalidArgument` (the
+    infinite game fixes ``D = 0``, has no horizon, Eve's accuracy score, Bob's
+    history-dependent strategies, HSVI's solver and ADE's aware Eve model)."""
+    for name, value in options.items():
+        if value is not None:
+            raise InvalidArgument(name, f"{name} has no meaning in the infinite game "
+                                  "(D = 0, no horizon, accuracy score, solved by HSVI)")
 
 
 def _bounds(res: HSVIResult) -> dict[str, Any]:
@@ -124,13 +170,18 @@ def infinite_game(
         The discount MPI's ``σ`` is computed with (the project's default 0.99, as in every
         other benchmark).
     l_min, l_max, ade_episodes, seed :
-        ADE's thresholds (aware Eve model, MPI's ``σ``, the long-run best PP period) and its
-        Monte Carlo estimate.
+        ADE's thresholds (aware Eve model, MPI's ``σ``, the long-run best PP period, and
+        ``D = 0``, the game's delay: :func:`ade_guarantee`) and its Monte Carlo estimate.
     progress : callable, optional
         HSVI's ``progress(trial, seconds, lower, upper)``.
     trace : bool
         Include HSVI's convergence trace ``[[seconds, lower, upper], ...]``.
     """
+    # checked first, so a bad argument is named before HSVI runs
+    ade_episodes = check_int(ade_episodes, "ade_episodes", low=2)
+    seed = check_int(seed, "seed", low=0)
+    mpi_gamma = check_real(mpi_gamma, "mpi_gamma", low=0.0, high=1.0, low_open=True,
+                           high_open=True)
     posg = TimingPOSG(source, gamma=gamma, beta=beta, epsilon=epsilon, t_max=t_max)
     if target_gap is None:
         target_gap = DEFAULT_RELATIVE_GAP * posg.payoff_range
@@ -145,8 +196,8 @@ def infinite_game(
                                time_limit=policy_time_limit)
     pp_all = periodic_values(posg, 1, posg.initial_belief[None, :])[0] + posg.offset
     best_T = int(np.argmax(pp_all)) + 1
-    ade = ADE(sigma, period=base.period, l_min=l_min, l_max=l_max, eve="aware")
-    ade_res = ade_estimate(posg, ade, episodes=ade_episodes, seed=seed)
+    ade_res = ade_guarantee(posg, sigma, period=base.period, l_min=l_min, l_max=l_max,
+                            episodes=ade_episodes, seed=seed)
     out: dict[str, Any] = {
         "game": {"n_states": posg.n_states, "gamma": gamma, "beta": beta, "epsilon": epsilon,
                  "t_max": t_max, "D": 0},
@@ -161,8 +212,7 @@ def infinite_game(
                "by_period": [float(v) for v in pp_all],
                "long_run_period": base.period,
                "long_run_value": float(pp_all[base.period - 1])},
-        "ade": {**ade_res, "l_min": l_min, "l_max": l_max, "eve": "aware",
-                "period": base.period},
+        "ade": ade_res,
     }
     if trace:
         out["trace"] = [[float(a), float(b), float(c)] for a, b, c in res.trace[:, :3]]
