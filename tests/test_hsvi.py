@@ -226,3 +226,41 @@ def test_periodic_values_match_the_blind_sum(seed) -> None:
     for T in range(1, game.t_max + 1):
         want = _pp_value(game, gamma, T, steps=200)
         assert want - 1e-9 <= got[T - 1] <= want + 1e-12
+
+
+def test_infinite_game_names_its_own_arguments() -> None:
+    """The study's own arguments are named as the study spells them, before HSVI runs."""
+    from goeformal.countermeasures import ADE
+    from goeformal.game import TimingPOSG
+    from goeformal.scheduling import TimingPolicy
+    from goeformal.studies.infinite import ade_estimate, infinite_game
+
+    game = _game(23)
+    kw = dict(gamma=0.5, beta=0.5, epsilon=0.1, t_max=2, time_limit=5)
+    for bad, name in [(dict(ade_episodes=1), "ade_episodes"), (dict(mpi_gamma=2.0), "mpi_gamma"),
+                      (dict(mpi_gamma=1.0), "mpi_gamma"), (dict(seed=-3), "seed")]:
+        with pytest.raises(InvalidArgument) as err:
+            infinite_game(game.source, **kw, **bad)
+        assert err.value.argument == name
+    posg = TimingPOSG.from_game(game)
+    ade = ADE(TimingPolicy.periodic(1, n_states=posg.n_states, t_max=posg.t_max), period=1,
+              D=0, eve="aware")
+    with pytest.raises(InvalidArgument) as err:
+        ade_estimate(posg, ade, episodes=2, seed=-1)
+    assert err.value.argument == "seed"
+
+
+@pytest.mark.parametrize("option", [["--D", "1"], ["--horizon", "6"], ["--payoff", "accuracy"],
+                                    ["--bob", "history"], ["--method", "compact"],
+                                    ["--solver", "HIGHS"], ["--eve", "naive"]])
+def test_cli_infinite_refuses_the_finite_game_options(option, capsys) -> None:
+    """``--infinite`` refuses every finite-game option given explicitly, even at its finite
+    default value, with a one-line error naming it (and runs nothing)."""
+    from goeformal.cli import main
+
+    rc = main(["game", "--infinite", "--states", "3", "--tmax", "2", "--gamma", "0.5",
+               "--json", *option])
+    err = capsys.readouterr()
+    assert rc == 1 and err.out == ""
+    lines = err.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {option[0]}: ")

@@ -12,8 +12,6 @@ from goeformal.cli._common import (
     Beta,
     BobOpt,
     ChainPath,
-    DOpt,
-    EveArg,
     EveOpt,
     GameMethodOpt,
     Gamma,
@@ -35,23 +33,33 @@ __all__ = ["game"]
 def game(
     states: States = 3, theta: Theta = 32.0, theta_reading: ThetaReadingOpt = READING,
     beta: Beta = 1.0, gamma: Gamma = DEFAULT_GAMMA, tmax: Tmax = 3, chain: ChainPath = None,
-    horizon: Annotated[int, typer.Option(help="Horizon N (steps 0..N-1).")] = 6, D: DOpt = 1,
+    horizon: Annotated[int | None, typer.Option(help="Horizon N (steps 0..N-1) [default: 6]."
+                       )] = None,
+    D: Annotated[int | None, typer.Option("--D", help="Eve's delay D >= 0 [default: 1].")
+                 ] = None,
     epsilon: Annotated[float, typer.Option(help="Weight ε >= 0 of Eve's score.")] = 1.0,
-    payoff: Annotated[PayoffOpt, typer.Option(help="Eve's score.")] = PayoffOpt.accuracy,
+    payoff: Annotated[PayoffOpt | None, typer.Option(help="Eve's score [default: accuracy]."
+                      )] = None,
     bob: Annotated[BobOpt | None, typer.Option(help="Bob's strategies: history-dependent "
                    "(default if his tree fits) or stationary σ.")] = None,
-    method: Annotated[GameMethodOpt, typer.Option(help="Stationary solver: LP form, or double "
-                      "oracle (default when the policies exceed the size guard).")
-                      ] = GameMethodOpt.compact,
-    solver: Annotated[SolverOpt, typer.Option(help="LP solver.")] = SolverOpt.HIGHS,
+    method: Annotated[GameMethodOpt | None, typer.Option(help="Stationary solver: LP form "
+                      "[default: compact], or double oracle (default when the policies "
+                      "exceed the size guard).")] = None,
+    solver: Annotated[SolverOpt | None, typer.Option(help="LP solver [default: HIGHS].")
+                      ] = None,
     l_min: Annotated[float, typer.Option(help="ADE's L_min.")] = 0.4,
     l_max: Annotated[float, typer.Option(help="ADE's L_max.")] = 0.6,
-    eve: EveArg = EveOpt.naive, json_out: Json = False,
+    eve: Annotated[EveOpt | None, typer.Option(help="Eve's model of ADE [default: naive].")
+                   ] = None,
+    json_out: Json = False,
     infinite: Annotated[bool, typer.Option(help="The discounted infinite game (D = 0) by "
-                        "HSVI; --gamma is then its discount (MPI's σ keeps γ = 0.99).")] = False,
+                        "HSVI; --gamma is then its discount (MPI's σ keeps γ = 0.99); "
+                        "refuses --D, --horizon, --payoff, --bob, --method, --solver, --eve."
+                        )] = False,
     target_gap: Annotated[float | None, typer.Option(help="HSVI's target gap (default 1 % "
                           "of the payoff range).")] = None,
-    time_limit: Annotated[float, typer.Option(help="HSVI's time limit [s].")] = 600.0,
+    time_limit: Annotated[float, typer.Option(help="HSVI's time limit [s] (MPI's evaluation "
+                          "and ADE's episodes come on top).")] = 600.0,
 ) -> None:
     """Exact equilibrium of the finite Bob–Eve game over Bob's history-dependent (or stationary)
     strategies; the price of stationarity; gaps of MPI, PP, best pure σ, ADE (docs/game.md)."""
@@ -60,7 +68,10 @@ def game(
 
     src = common.source(states, theta, theta_reading, chain)
     if infinite:
-        from goeformal.studies.infinite import infinite_game
+        from goeformal.studies.infinite import infinite_game, refuse_finite_options
+
+        refuse_finite_options({"D": D, "horizon": horizon, "payoff": payoff, "bob": bob,
+                               "method": method, "solver": solver, "eve": eve})
 
         with common.progress(not json_out, "HSVI [s]") as bar:
             report = None if bar is None else (
@@ -70,8 +81,12 @@ def game(
                                 l_max=l_max, progress=report, trace=json_out)
         common.emit(out, json_out)
         return
-    g = TimingGame(src, horizon=horizon, D=D, beta=beta, epsilon=epsilon, t_max=tmax)
-    common.emit(game_report(g, gamma=gamma, l_min=l_min, l_max=l_max, eve=eve.value,
-                            bob=None if bob is None else bob.value, method=method.value,
-                            solver=solver.value, payoff=payoff.value), json_out)
+    g = TimingGame(src, horizon=6 if horizon is None else horizon, D=1 if D is None else D,
+                   beta=beta, epsilon=epsilon, t_max=tmax)
+    common.emit(game_report(g, gamma=gamma, l_min=l_min, l_max=l_max,
+                            eve=(eve or EveOpt.naive).value,
+                            bob=None if bob is None else bob.value,
+                            method=(method or GameMethodOpt.compact).value,
+                            solver=(solver or SolverOpt.HIGHS).value,
+                            payoff=(payoff or PayoffOpt.accuracy).value), json_out)
 
