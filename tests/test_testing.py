@@ -187,8 +187,13 @@ def test_refusals():
         exact_leakage(src, pol, 3, 0, eve="omniscient")
     with pytest.raises(InvalidArgument, match="chooser"):
         exact_leakage(src, lambda t, s: 5, 3, 0, t_max=2)
-    with pytest.raises(InvalidArgument, match="bob"):
+    with pytest.raises(InvalidArgument, match="bob") as exc:
         exact_leakage(src, "sigma", 3, 0)
+    assert exc.value.argument == "bob"
+    for call in (exact_leakage, assert_leak_free):  # Bob's type is checked before D
+        with pytest.raises(InvalidArgument, match="bob must be") as exc:
+            call(src, "abc", 3)
+        assert exc.value.argument == "bob"
     assert exact_leakage(src, ade, 3, 1).D == 1  # the ADE's own D may be repeated
 
 

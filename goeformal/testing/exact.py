@@ -124,6 +124,11 @@ def _resolve(
                 "bob", f"bob's σ has {bob.policy.n_states} states, the source {source.n_states}"
             )
         return bob.D, bob.policy.t_max, ade_chooser(source, bob), bob.policy
+    if not isinstance(bob, TimingPolicy) and not callable(bob):
+        raise InvalidArgument(
+            "bob", "bob must be a TimingPolicy, an ADE or a callable "
+            f"chooser(pull_times, states) -> τ, got {type(bob).__name__}"
+        )
     if D is None:
         raise InvalidArgument("D", "D is required unless bob is an ADE (which owns D)")
     D = check_int(D, "D", low=0)
@@ -134,11 +139,6 @@ def _resolve(
                 "bob", f"bob has {bob.n_states} states but the source has {source.n_states}"
             )
         return D, bob.t_max, None, bob
-    if not callable(bob):
-        raise InvalidArgument(
-            "bob", "bob must be a TimingPolicy, an ADE or a callable "
-            f"chooser(pull_times, states) -> τ, got {type(bob).__name__}"
-        )
     if t_max is None:
         raise InvalidArgument("t_max", "t_max (the largest interval bob returns) is required "
                               "with a chooser")
