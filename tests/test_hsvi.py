@@ -63,6 +63,28 @@ def test_bounds_bracket_the_truncated_value(seed, N, gamma) -> None:
     assert tail < 0.05 * res.payoff_range
 
 
+def _assert_raw_bounds_monotone(trace: np.ndarray) -> None:
+    """The raw LP bounds of each trial (trace columns 1, 2; not clamped) never move the
+    wrong way by more than ``LP_SLACK``: in exact arithmetic the lower bound (points are
+    only added) never falls and the upper (α-vectors are only added) never rises."""
+    lo, up = trace[:, 1], trace[:, 2]
+    assert np.all(np.diff(lo) >= -LP_SLACK), np.diff(lo).min()
+    assert np.all(np.diff(up) <= LP_SLACK), np.diff(up).max()
+    assert np.all(lo <= up + LP_SLACK)
+
+
+def test_raw_bound_check_can_fail() -> None:
+    """The monotonicity check itself rejects a trace whose raw lower bound falls, or whose
+    upper rises, by more than the slack (the check above is not vacuous)."""
+    ok = np.array([[0.0, 1.0, 2.0], [1.0, 1.2, 1.9], [2.0, 1.2, 1.9]])
+    _assert_raw_bounds_monotone(ok)
+    for row, col, delta in [(2, 1, -10 * LP_SLACK), (2, 2, 10 * LP_SLACK)]:
+        bad = ok.copy()
+        bad[row, col] += delta
+        with pytest.raises(AssertionError):
+            _assert_raw_bounds_monotone(bad)
+
+
 def test_gap_shrinks_with_the_target() -> None:
     game = _game(16, horizon=1, gamma=0.7)
     gaps = []
@@ -71,9 +93,8 @@ def test_gap_shrinks_with_the_target() -> None:
         assert res.success, res.message
         assert res.gap <= target
         gaps.append(res.gap)
-        # the trace is monotone: the lower bound never falls, the upper never rises
-        assert np.all(np.diff(res.trace[:, 1]) >= 0)
-        assert np.all(np.diff(res.trace[:, 2]) <= 0)
+        _assert_raw_bounds_monotone(res.trace)
+        assert res.lower == res.trace[:, 1].max() and res.upper == res.trace[:, 2].min()
     assert gaps[2] <= gaps[1] <= gaps[0]
     assert gaps[0] > 0.003  # the coarse target did stop early
 

@@ -551,13 +551,17 @@ class HSVIResult(SolverResult):
         ``"time_limit"``.
     lower, upper : float
         Bounds on Bob's discounted payoff ``(1 - β) + W(1, μ0)`` (value of the game, or of
-        the fixed policy's guarantee for :func:`evaluate_policy_hsvi`).
+        the fixed policy's guarantee for :func:`evaluate_policy_hsvi`): the best over the
+        run (the largest lower and smallest upper of ``trace``'s raw bounds; in exact
+        arithmetic the last ones, since points and α-vectors are only added).
     gap : float
         ``upper - lower``.
     seconds : float
-    trace : ndarray, shape (n, 5)
-        ``(seconds, lower, upper, α-vectors, points)`` after each trial (row 0: the
-        initial bounds).
+    trace : ndarray, shape (n, 7)
+        ``(seconds, lower, upper, α-vectors, points, best lower, best upper)`` after each
+        trial (row 0: the initial bounds). ``lower``/``upper`` are the raw LP bounds of
+        that trial, not clamped: they can move the wrong way by the LPs' round-off
+        only; the last two columns are the running best.
     strategy : HSVIStrategy or None
         Bob's ε-optimal strategy (``None`` for a fixed policy).
     posg : TimingPOSG
@@ -601,9 +605,9 @@ def _run(posg: TimingPOSG, fixed: NDArray[np.bool_] | None, target_gap: float,
         return off + bd.lower_lp(0, b0), off + bd.upper(0, b0)
 
     bd.seed_periodic([(0, b0)])
-    lo, up = bounds()
-    trace = [(time.perf_counter() - t0, lo, up, sum(map(len, bd.alphas)),
-              sum(map(len, bd.vals)))]
+    raw_lo, raw_up = lo, up = bounds()
+    trace = [(time.perf_counter() - t0, raw_lo, raw_up, sum(map(len, bd.alphas)),
+              sum(map(len, bd.vals)), lo, up)]
     trials = 0
     status = "time_limit"
     while True:
@@ -614,11 +618,13 @@ def _run(posg: TimingPOSG, fixed: NDArray[np.bool_] | None, target_gap: float,
             break
         bd.trial(b0, target_gap)
         trials += 1
-        lo, up = bounds()
-        lo = max(lo, trace[-1][1])  # both bounds are monotone; keep round-off out
-        up = min(up, trace[-1][2])
+        raw_lo, raw_up = bounds()
+        # monotone in exact arithmetic (points and α-vectors are only added): the raw
+        # bounds stay in the trace, the reported ones are the best so far
+        lo, up = max(lo, raw_lo), min(up, raw_up)
         sec = time.perf_counter() - t0
-        trace.append((sec, lo, up, sum(map(len, bd.alphas)), sum(map(len, bd.vals))))
+        trace.append((sec, raw_lo, raw_up, sum(map(len, bd.alphas)), sum(map(len, bd.vals)),
+                      lo, up))
         if progress is not None:
             progress(trials, sec, lo, up)
     seconds = time.perf_counter() - t0

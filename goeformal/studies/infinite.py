@@ -175,7 +175,8 @@ def infinite_game(
     progress : callable, optional
         HSVI's ``progress(trial, seconds, lower, upper)``.
     trace : bool
-        Include HSVI's convergence trace ``[[seconds, lower, upper], ...]``.
+        Include HSVI's convergence trace ``[[seconds, lower, upper], ...]`` (the raw bounds
+        of each trial; ``lower``/``upper`` above are the best over the run).
     """
     # checked first, so a bad argument is named before HSVI runs
     ade_episodes = check_int(ade_episodes, "ade_episodes", low=2)
