@@ -31,6 +31,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from goeformal.errors import InvalidArgument
 
@@ -90,10 +91,24 @@ def entropy2(p: np.ndarray) -> float:
 
 
 def h2(x: float) -> float:
+    """Binary entropy ``h2(x) = H((x, 1 - x))`` in bits.
+
+    Parameters
+    ----------
+    x : float
+        A probability in ``[0, 1]``.
+    """
     return entropy2(np.array([x, 1.0 - x]))
 
 
-def tv(p: np.ndarray, q: np.ndarray) -> float:
+def tv(p: ArrayLike, q: ArrayLike) -> float:
+    """Total-variation distance ``½ Σ_i |p_i - q_i|`` of two laws on the same points.
+
+    Parameters
+    ----------
+    p, q : array_like
+        Probability vectors of the same length.
+    """
     return float(0.5 * np.abs(np.asarray(p) - np.asarray(q)).sum())
 
 
@@ -155,7 +170,9 @@ def leakage_of(beliefs: np.ndarray, h_mu: float) -> float:
     return max(1.0 - entropy2(b) / h_mu for b in np.atleast_2d(beliefs))
 
 
-def path_leakage(P, mu0, sigma, pulls, D: int, h_mu: float) -> float:
+def path_leakage(
+    P: ArrayLike, mu0: ArrayLike, sigma: ArrayLike, pulls: ArrayLike, D: int, h_mu: float
+) -> float:
     """``L_E(n; D)`` at the last step of ``pulls`` from :func:`exact_posteriors`."""
     post, _ = exact_posteriors(P, mu0, sigma, pulls)
     n = len(pulls) - 1
@@ -166,13 +183,24 @@ def path_leakage(P, mu0, sigma, pulls, D: int, h_mu: float) -> float:
 
 
 def matrix_powers(P: np.ndarray, k: int) -> np.ndarray:
+    """``P^0 .. P^k`` by repeated multiplication, shape ``(k + 1, n, n)``.
+
+    Parameters
+    ----------
+    P : ndarray
+        Square matrix ``(n, n)``.
+    k : int
+        Highest power, ``k >= 0``.
+    """
     out = [np.eye(P.shape[0])]
     for _ in range(k):
         out.append(out[-1] @ P)
     return np.array(out)
 
 
-def per_step_chain(P, beta, sigma):
+def per_step_chain(
+    P: np.ndarray, beta: float, sigma: ArrayLike
+) -> tuple[np.ndarray, np.ndarray, dict[tuple[int, int], int]]:
     """``(M, r, index)``: one step of time per transition. State ``(s, Δ)``: if
     ``Δ < σ(s)`` Bob guesses (reward ``max_j (P^Δ)_{s,j}``) and moves to ``(s, Δ + 1)``;
     at ``Δ = σ(s)`` he pulls (reward ``1 - β``) and moves to ``(s', 1)``,
@@ -261,7 +289,9 @@ def long_run_entropy(P: np.ndarray, mu0: np.ndarray) -> float:
     return entropy2(cesaro_law(np.asarray(P, dtype=float), np.asarray(mu0, dtype=float)))
 
 
-def per_step_posteriors(P, mu0, sigma, pulls, D: int) -> list[np.ndarray]:
+def per_step_posteriors(
+    P: ArrayLike, mu0: ArrayLike, sigma: ArrayLike, pulls: ArrayLike, D: int
+) -> list[np.ndarray]:
     """For every ``n``: ``Pr(s(n - d) = . | y(0..n))`` for ``d = 0..min(D, n)`` (rows), by
     forward–backward on the per-step HMM written here from the definition
     (``proofs/per_step_hmm.md``): hidden ``z = (s, c)``, ``c`` the steps until Bob's next
@@ -307,27 +337,31 @@ def per_step_posteriors(P, mu0, sigma, pulls, D: int) -> list[np.ndarray]:
     return out
 
 
-def _start(index, mu0) -> np.ndarray:
+def _start(index: dict[tuple[int, int], int], mu0: ArrayLike) -> np.ndarray:
     x0 = np.zeros(len(index))
     for s, p in enumerate(mu0):
         x0[index[(s, 1)]] = p
     return x0
 
 
-def average_reward(P, mu0, beta, sigma) -> float:
+def average_reward(P: np.ndarray, mu0: ArrayLike, beta: float, sigma: ArrayLike) -> float:
     """Long-run average reward per step of timing policy ``σ`` (Cesàro limit)."""
     M, r, index = per_step_chain(P, beta, sigma)
     return cesaro_average(M, _start(index, mu0), r)
 
 
-def discounted_from_start(P, mu0, beta, gamma, sigma) -> float:
+def discounted_from_start(
+    P: np.ndarray, mu0: ArrayLike, beta: float, gamma: float, sigma: ArrayLike
+) -> float:
     """``E sum_n γ^n r(n)`` from step 0 (a pull of ``s(0) ~ μ0``, reward ``1 - β``)."""
     M, r, index = per_step_chain(P, beta, sigma)
     V = np.linalg.solve(np.eye(len(r)) - gamma * M, r)
     return (1.0 - beta) + gamma * float(_start(index, mu0) @ V)
 
 
-def bellman_residual(P, beta, gamma, t_max, V) -> float:
+def bellman_residual(
+    P: np.ndarray, beta: float, gamma: float, t_max: int, V: np.ndarray
+) -> float:
     """``||T V - V||_inf`` for Bob's optimality operator on the ``(n, t_max)`` table."""
     S = P.shape[0]
     Pk = matrix_powers(P, t_max)
@@ -341,7 +375,9 @@ def bellman_residual(P, beta, gamma, t_max, V) -> float:
 
 
 
-def tau_reference(P: np.ndarray, mu0: np.ndarray, sigma: np.ndarray, t_max: int):
+def tau_reference(
+    P: ArrayLike, mu0: ArrayLike, sigma: ArrayLike, t_max: int
+) -> tuple[np.ndarray, np.ndarray]:
     """``(ν, law of τ)`` from the definitions (docs/model.md): the chain of received
     states ``Q[s, ·] = (P^σ(s))[s, ·]`` (numpy matrix powers), its long-run law ``ν`` from
     ``μ0`` (:func:`cesaro_law`: stationary law of each closed class, weighted by the
@@ -399,7 +435,9 @@ class PathLeakage:
     correct: tuple[float, float] | None
 
 
-def _path_joints(P, mu0, chooser, n: int, D: int) -> dict[tuple[int, ...], np.ndarray]:
+def _path_joints(
+    P: np.ndarray, mu0: np.ndarray, chooser: Callable, n: int, D: int
+) -> dict[tuple[int, ...], np.ndarray]:
     """``{pattern: J}`` with ``J[d, x] = Pr(y(0..n) = pattern, s(n - d) = x)``,
     ``d = 0..min(D, n)``, by enumerating every state path of positive probability."""
     S = P.shape[0]
@@ -418,7 +456,13 @@ def _path_joints(P, mu0, chooser, n: int, D: int) -> dict[tuple[int, ...], np.nd
 
 
 def path_leakage_distribution(
-    P, mu0, chooser: Callable, n: int, D: int, *, believed=None
+    P: ArrayLike,
+    mu0: ArrayLike,
+    chooser: Callable,
+    n: int,
+    D: int,
+    *,
+    believed: ArrayLike | None = None,
 ) -> dict[tuple[int, ...], PathLeakage]:
     """The exact law of ``L_E(n; D)`` over the pull patterns of a history-dependent Bob
     ``chooser(pull_times, states) -> τ``, by enumerating all ``|S|^(n+1)`` state paths.

@@ -19,14 +19,17 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from hypothesis import assume
+from numpy.typing import ArrayLike
 
 import goeformal.eavesdropping as ev
 import goeformal.scheduling as sch
 from goeformal.chains import MarkovSource, mixing_time
+from goeformal.eavesdropping import EveModel
+from goeformal.scheduling import SchedulingProblem, TimingPolicy
 from goeformal.testing.assertions import assert_posteriors_exact
 from goeformal.testing.oracles import (
     ATOL,
@@ -50,6 +53,47 @@ from goeformal.testing.oracles import (
     tau_reference,
     tv,
 )
+
+__all__ = [
+    "DISCOUNTED_ROUNDOFF",
+    "ENTROPY_TAU_ATOL",
+    "LIMIT_ATOL",
+    "LIMIT_CYCLE_TOL",
+    "VALUE_ROUNDOFF",
+    "average_gap",
+    "blind_settling_time",
+    "cyclic_masses",
+    "fa_leakage_bound",
+    "mpi_tolerance_bound",
+    "paper_error",
+    "periodic_limit_leakage",
+    "pp_tail_leakage",
+    "prop_best_periodic",
+    "prop_entropy_tau",
+    "prop_fannes_audenaert",
+    "prop_leakage_exact_and_in_range",
+    "prop_long_trace_matches_per_step_hmm",
+    "prop_mean_leakage_nonnegative_from_stationary",
+    "prop_metrics_match",
+    "prop_mpi_beats_periodic_discounted",
+    "prop_mpi_bellman",
+    "prop_mpi_optimal_discounted",
+    "prop_oracle_exact",
+    "prop_paper_bridge_exact_iid",
+    "prop_paper_exact_when_silence_uninformative",
+    "prop_per_step_hmm_exact",
+    "prop_per_step_joint_law",
+    "prop_periodic_dichotomy",
+    "prop_posteriors_are_distributions",
+    "prop_pp_blind",
+    "prop_pp_fannes_bound",
+    "prop_pp_vanishes",
+    "prop_pp_zero_from_stationary",
+    "prop_relabelling_invariant",
+    "prop_smoother_exact",
+    "relabel",
+    "silence_is_uninformative",
+]
 
 # =========================================================================== Theorem 2
 
@@ -92,7 +136,7 @@ def prop_pp_blind(
         assert abs(L[step] - want) <= leak_tol(h), f"n={step}: L={L[step]!r} != blind {want!r}"
 
 
-def fa_leakage_bound(P, mu0, mu, n: int, D: int) -> float:
+def fa_leakage_bound(P: ArrayLike, mu0: ArrayLike, mu: ArrayLike, n: int, D: int) -> float:
     """``max_{d <= min(D, n)} FA(TV(μ0 P^(n-d), μ)) / H(μ)``."""
     laws = blind_laws(P, mu0, n)
     h = entropy2(mu)
@@ -122,14 +166,18 @@ def prop_pp_fannes_bound(
         assert abs(L[m]) <= b + tol, f"n={m}: |L|={abs(L[m])!r} > Fannes–Audenaert bound {b!r}"
 
 
-def prop_fannes_audenaert(p, q, *, bound: Callable = fannes_audenaert) -> None:
+def prop_fannes_audenaert(
+    p: ArrayLike, q: ArrayLike, *, bound: Callable = fannes_audenaert
+) -> None:
     """``|H(p) - H(q)| <= FA(TV(p, q))`` (Audenaert 2007, classical case)."""
     gap = abs(entropy2(p) - entropy2(q))
     b = bound(tv(p, q), len(p))
     assert gap <= b + ZERO_ATOL, f"|ΔH| = {gap!r} > bound {b!r} for p={p}, q={q}"
 
 
-def blind_settling_time(P, mu0, mu, eps: float, cap: int) -> int | None:
+def blind_settling_time(
+    P: ArrayLike, mu0: ArrayLike, mu: ArrayLike, eps: float, cap: int
+) -> int | None:
     """First ``m`` with ``TV(μ0 P^m, μ) <= eps`` (then it stays below: TV to a
     stationary law is non-increasing along the chain); ``None`` beyond ``cap``."""
     x = np.asarray(mu0, dtype=float)
@@ -187,7 +235,8 @@ def prop_pp_zero_from_stationary(
     assert np.all(np.abs(L) <= tol), f"max |L| = {float(np.abs(L).max())!r} from μ0 = μ"
 
 
-def cyclic_masses(labels, mu0) -> np.ndarray:
+def cyclic_masses(labels: ArrayLike, mu0: ArrayLike) -> np.ndarray:
+    """Mass of ``μ0`` on each cyclic class: ``out[r] = Σ_{s: labels[s] = r} μ0(s)``."""
     d = max(labels) + 1
     return np.bincount(np.asarray(labels), weights=np.asarray(mu0), minlength=d)
 
@@ -200,8 +249,14 @@ LIMIT_CYCLE_TOL = 1e-13
 LIMIT_ATOL = 1e-8
 
 
-def periodic_limit_leakage(P, mu0, labels, mu, tol: float = LIMIT_CYCLE_TOL,
-                           cap: int = 20_000):
+def periodic_limit_leakage(
+    P: ArrayLike,
+    mu0: ArrayLike,
+    labels: Sequence[int],
+    mu: ArrayLike,
+    tol: float = LIMIT_CYCLE_TOL,
+    cap: int = 20_000,
+) -> tuple[int, float]:
     """``(N, L_inf)``: ``N`` such that ``μ0 P^m`` has converged (to ``tol``) to its limit
     cycle ``ν_0..ν_{d-1}`` for ``m >= N - d``, and ``L_inf = max_r 1 - H(ν_r) / H(μ)``,
     the limit of ``L_E(n; D)`` for ``D >= d - 1`` (computed here)."""
@@ -219,7 +274,7 @@ def periodic_limit_leakage(P, mu0, labels, mu, tol: float = LIMIT_CYCLE_TOL,
 
 def prop_periodic_dichotomy(
     source: MarkovSource,
-    labels,
+    labels: Sequence[int],
     period: int,
     *,
     periodic: Callable = sch.TimingPolicy.periodic,
@@ -256,20 +311,27 @@ def pp_tail_leakage(source: MarkovSource, period: int, D: int, n: int, window: i
 # =========================================================================== smoothing
 
 
-def prop_posteriors_are_distributions(model, pulls, *, smoother: Callable = ev.smooth) -> None:
+def prop_posteriors_are_distributions(
+    model: EveModel, pulls: ArrayLike, *, smoother: Callable = ev.smooth
+) -> None:
+    """The smoother's posteriors have one row per step, are nonnegative and sum to 1."""
     post = np.asarray(smoother(model, pulls).posteriors)
     assert post.shape == (len(pulls), model.n_states), f"shape {post.shape}"
     assert np.all(post >= -ATOL), f"negative posterior {float(post.min())!r}"
     assert np.allclose(post.sum(axis=1), 1.0, atol=ATOL), f"row sums {post.sum(axis=1)}"
 
 
-def prop_smoother_exact(model, pulls, *, smoother: Callable = ev.smooth) -> None:
+def prop_smoother_exact(
+    model: EveModel, pulls: ArrayLike, *, smoother: Callable = ev.smooth
+) -> None:
     """The smoother equals the path enumeration, and its log-likelihood is
     ``log Pr(y(0..n))`` (:func:`~goeformal.testing.assert_posteriors_exact`)."""
     assert_posteriors_exact(model, pulls, smoother)
 
 
-def prop_oracle_exact(model, pulls, *, oracle: Callable = ev.brute_force_posteriors) -> None:
+def prop_oracle_exact(
+    model: EveModel, pulls: ArrayLike, *, oracle: Callable = ev.brute_force_posteriors
+) -> None:
     """goeformal's brute-force oracle equals the enumeration written here."""
     want, _ = exact_posteriors(model.source.P, model.source.mu0, model.policy.sigma, pulls)
     err = float(np.abs(oracle(model, pulls) - want).max())
@@ -277,8 +339,8 @@ def prop_oracle_exact(model, pulls, *, oracle: Callable = ev.brute_force_posteri
 
 
 def prop_per_step_hmm_exact(
-    model,
-    pulls,
+    model: EveModel,
+    pulls: ArrayLike,
     *,
     builder: Callable = ev.per_step_hmm,
     fb: Callable = ev.per_step_forward_backward,
@@ -297,7 +359,9 @@ def prop_per_step_hmm_exact(
     assert abs(loglik - math.log(like)) <= LOGLIK_RTOL * max(1.0, abs(math.log(like)))
 
 
-def prop_per_step_joint_law(model, n: int, *, builder: Callable = ev.per_step_hmm) -> None:
+def prop_per_step_joint_law(
+    model: EveModel, n: int, *, builder: Callable = ev.per_step_hmm
+) -> None:
     """The per-step HMM reproduces the joint law of (states, pulls) on ``0..n``: for every
     state path ``s``, the HMM gives ``(s, y(s))`` the probability ``μ0(s0) Π P`` and every
     other pull pattern probability 0 (proofs/per_step_hmm.md)."""
@@ -322,7 +386,7 @@ def prop_per_step_joint_law(model, n: int, *, builder: Callable = ev.per_step_hm
         )
 
 
-def relabel(model, perm):
+def relabel(model: EveModel, perm: ArrayLike) -> EveModel:
     """The same system with state ``i`` renamed: new state ``i`` is old state ``perm[i]``."""
     perm = np.asarray(perm)
     src = MarkovSource(model.source.P[np.ix_(perm, perm)], model.source.mu0[perm])
@@ -331,7 +395,13 @@ def relabel(model, perm):
 
 
 def prop_relabelling_invariant(
-    model, pulls, perm, D: int, *, smoother: Callable = ev.smooth, trace=ev.leakage_trace
+    model: EveModel,
+    pulls: ArrayLike,
+    perm: ArrayLike,
+    D: int,
+    *,
+    smoother: Callable = ev.smooth,
+    trace: Callable = ev.leakage_trace,
 ) -> None:
     """Renaming the states permutes the posteriors and leaves the leakage unchanged."""
     other = relabel(model, perm)
@@ -344,7 +414,9 @@ def prop_relabelling_invariant(
     assert np.allclose(la, lb, atol=tol, rtol=0), f"leakage {la} != relabelled {lb}"
 
 
-def prop_leakage_exact_and_in_range(model, pulls, D: int, *, trace=ev.leakage_trace) -> None:
+def prop_leakage_exact_and_in_range(
+    model: EveModel, pulls: ArrayLike, D: int, *, trace: Callable = ev.leakage_trace
+) -> None:
     """``L_E(n; D)`` at every ``n`` is the definition (max over the window of delays of the
     posteriors given the pulls *up to n*), and lies in ``[1 - log2|S| / H(μ), 1]``."""
     L = trace(model, pulls, D).leakage
@@ -358,8 +430,8 @@ def prop_leakage_exact_and_in_range(model, pulls, D: int, *, trace=ev.leakage_tr
 
 
 def prop_long_trace_matches_per_step_hmm(
-    model,
-    pulls,
+    model: EveModel,
+    pulls: ArrayLike,
     D: int,
     *,
     trace: Callable = ev.leakage_trace,
@@ -386,7 +458,7 @@ def prop_long_trace_matches_per_step_hmm(
 
 
 def prop_mean_leakage_nonnegative_from_stationary(
-    model, n: int, D: int, *, distribution: Callable = ev.leakage_distribution
+    model: EveModel, n: int, D: int, *, distribution: Callable = ev.leakage_distribution
 ) -> None:
     """From ``μ0 = μ``, ``E[L_E(n; D)] >= 0`` over Eve's observations (concavity of H:
     ``E H(φ) <= H(E φ) = H(μ)`` for each delay), even though single patterns can give a
@@ -397,7 +469,9 @@ def prop_mean_leakage_nonnegative_from_stationary(
     assert dist.mean >= -tol, f"mean leakage {dist.mean!r} < 0 from the stationary law"
 
 
-def silence_is_uninformative(P, mu0, sigma, pulls) -> bool:
+def silence_is_uninformative(
+    P: ArrayLike, mu0: ArrayLike, sigma: ArrayLike, pulls: ArrayLike
+) -> bool:
     """``[σ(s) > n - t_K]`` is constant on the support of the filter at the last pull
     ``t_K`` (computed here): the silence since ``t_K`` says nothing about ``s(t_K)``."""
     y = np.asarray(pulls, dtype=bool)
@@ -409,7 +483,7 @@ def silence_is_uninformative(P, mu0, sigma, pulls) -> bool:
 
 
 def prop_paper_exact_when_silence_uninformative(
-    model, pulls, *, smoother: Callable = ev.smooth
+    model: EveModel, pulls: ArrayLike, *, smoother: Callable = ev.smooth
 ) -> None:
     """``smoother="paper"`` is exact at the pull epochs whenever the silence since the last
     pull is uninformative, i.e. ``[σ(s) > n - t_K]`` is constant on the support of the
@@ -426,7 +500,7 @@ def prop_paper_exact_when_silence_uninformative(
     assert err <= ATOL, f"paper's epoch posteriors off by {err:.3g} with uninformative silence"
 
 
-def paper_error(model, pulls, where: str = "all") -> float:
+def paper_error(model: EveModel, pulls: ArrayLike, where: str = "all") -> float:
     """Largest deviation of ``smoother="paper"`` from the exact posteriors at the pull
     epochs (``where="epochs"``), strictly between them (``"between"``) or anywhere."""
     P, mu0, sig = model.source.P, model.source.mu0, model.policy.sigma
@@ -439,7 +513,9 @@ def paper_error(model, pulls, where: str = "all") -> float:
     return float(np.abs(got[rows] - want[rows]).max()) if rows.any() else 0.0
 
 
-def prop_paper_bridge_exact_iid(model, pulls, *, smoother: Callable = ev.smooth) -> None:
+def prop_paper_bridge_exact_iid(
+    model: EveModel, pulls: ArrayLike, *, smoother: Callable = ev.smooth
+) -> None:
     """For an i.i.d. source (all rows of ``P`` equal) and a pattern ending with a pull, the
     paper's product-of-marginals bridge is exact (proofs/bridge.md, Corollary)."""
     P, mu0, sig = model.source.P, model.source.mu0, model.policy.sigma
@@ -462,7 +538,12 @@ ENTROPY_TAU_ATOL = 1e-10
 
 
 
-def prop_entropy_tau(problem, policy, *, metrics: Callable = sch.policy_metrics) -> None:
+def prop_entropy_tau(
+    problem: SchedulingProblem,
+    policy: TimingPolicy,
+    *,
+    metrics: Callable = sch.policy_metrics,
+) -> None:
     """``H(τ)``, the τ law and the epoch law equal the reference :func:`tau_reference`
     (``H(τ) = -Σ_k Pr(τ=k) log2 Pr(τ=k)``); and the bounds ``0 <= H(τ) <= log2 #{σ
     values}``, ``H(τ) <= H(epoch law)`` (τ is a function of the received state),
@@ -494,13 +575,21 @@ VALUE_ROUNDOFF = 1e-12
 DISCOUNTED_ROUNDOFF = 1e-10
 
 
-def mpi_tolerance_bound(problem, tol: float) -> float:
+def mpi_tolerance_bound(problem: SchedulingProblem, tol: float) -> float:
     """``||T V - V|| < (1 + γ) tol / 2`` after the MacQueen midpoint shift, plus the
     round-off of values of order ``1 / (1 - γ)``."""
     return (1.0 + problem.gamma) * tol / 2 + VALUE_ROUNDOFF / (1.0 - problem.gamma)
 
 
-def prop_mpi_bellman(problem, *, solver: Callable = sch.solve_mpi, tol: float = sch.DEFAULT_TOL):
+def prop_mpi_bellman(
+    problem: SchedulingProblem,
+    *,
+    solver: Callable = sch.solve_mpi,
+    tol: float = sch.DEFAULT_TOL,
+) -> None:
+    """MPI's values satisfy Bellman's equation (the reference operator of
+    :func:`~goeformal.testing.oracles.bellman_residual`) within its tolerance bound, and
+    the residual it reports is that residual."""
     res = solver(problem, tol=tol)
     assert res.success, f"MPI did not converge: {res.message}"
     P = problem.source.P
@@ -512,7 +601,9 @@ def prop_mpi_bellman(problem, *, solver: Callable = sch.solve_mpi, tol: float = 
 
 
 
-def prop_mpi_optimal_discounted(problem, *, solver: Callable = sch.solve_mpi) -> None:
+def prop_mpi_optimal_discounted(
+    problem: SchedulingProblem, *, solver: Callable = sch.solve_mpi
+) -> None:
     """MPI's policy is optimal for the discounted criterion from ``μ0`` against every
     timing policy (so in particular every periodic one), up to MPI's ``eps``."""
     res = solver(problem)
@@ -524,7 +615,9 @@ def prop_mpi_optimal_discounted(problem, *, solver: Callable = sch.solve_mpi) ->
         assert v >= w - slack, f"MPI σ={res.policy.sigma.tolist()} value {v!r} < σ={sig} {w!r}"
 
 
-def prop_mpi_beats_periodic_discounted(problem, *, solver: Callable = sch.solve_mpi) -> None:
+def prop_mpi_beats_periodic_discounted(
+    problem: SchedulingProblem, *, solver: Callable = sch.solve_mpi
+) -> None:
     """Talli et al. Th. 2, discounted reading: MPI >= every PP from the same start."""
     res = solver(problem)
     P, mu0, b, g = problem.source.P, problem.source.mu0, problem.beta, problem.gamma
@@ -535,7 +628,7 @@ def prop_mpi_beats_periodic_discounted(problem, *, solver: Callable = sch.solve_
         assert v >= w - slack, f"MPI value {v!r} < PP(T={T}) value {w!r}"
 
 
-def average_gap(problem, *, solver: Callable = sch.solve_mpi) -> float:
+def average_gap(problem: SchedulingProblem, *, solver: Callable = sch.solve_mpi) -> float:
     """``avg(MPI) - max_T avg(PP_T)``, long-run average reward from ``μ0`` (here)."""
     res = solver(problem)
     P, mu0, b = problem.source.P, problem.source.mu0, problem.beta
@@ -547,7 +640,12 @@ def average_gap(problem, *, solver: Callable = sch.solve_mpi) -> float:
     return v - best
 
 
-def prop_metrics_match(problem, policy, *, metrics: Callable = sch.policy_metrics) -> None:
+def prop_metrics_match(
+    problem: SchedulingProblem,
+    policy: TimingPolicy,
+    *,
+    metrics: Callable = sch.policy_metrics,
+) -> None:
     """goeformal's exact long-run average reward and discounted value of a timing policy
     equal the per-step Markov-reward computation written here."""
     met = metrics(problem, policy)
@@ -560,7 +658,7 @@ def prop_metrics_match(problem, policy, *, metrics: Callable = sch.policy_metric
     )
 
 
-def prop_best_periodic(problem, *, best: Callable = sch.best_periodic) -> None:
+def prop_best_periodic(problem: SchedulingProblem, *, best: Callable = sch.best_periodic) -> None:
     """``best_periodic`` maximises the long-run average reward over the periods."""
     pol, _ = best(problem)
     assert pol.is_periodic
