@@ -388,9 +388,67 @@ def test_forensics_default_reading_is_the_reproduction_and_scores_are_distances(
             want.append(0.0)  # β = 1
         else:
             want.append(P[n - last][ep.states[last]].max())
-    got = fx._episode_metrics(ep, P, 1.0)["reward_expected"]
+    got = fx._episode_metrics(ep, P, 1.0, 0.6)["reward_expected"]
     assert got == pytest.approx(np.mean(want), abs=1e-12)
     perfect = {"fig3": dict(fx.PAPER["fig3"]), "grid": dict(fx.PAPER["grid"]),
                "fig7": {d: dict(v) for d, v in fx.PAPER["fig7"].items()}}
     assert fx.scores(perfect) == {"fig3": 0.0, "fig7": 0.0, "grid": 0.0, "overall": 0.0}
     assert set(res.claims) == set(fx.CLAIMS) and set(res.best) >= {"overall", "fig7"}
+
+
+def test_forensics_switch_study_reads_bob_at_pp_pulls_and_uses_the_settings_l_max():
+    """ade_switch_study (one simulate run per episode, with an observer) against a
+    controller and tracker driven by hand: L_per is Bob's prediction at each pull ending a
+    PP interval, read before he decides there; the switches are the mode changes of his
+    decisions; the blind updates are his tracker's. The share above L_max is the
+    setting's, not 0.6; simulate refuses an observer for a fixed policy."""
+    from dataclasses import replace
+
+    from goeformal.chains import sample_path
+    from goeformal.countermeasures import BobController, predict_leakage
+    from goeformal.eavesdropping import track
+    from goeformal.studies import forensics as fx
+
+    st, E, N = Setting(n_states=10, D=3), 2, 80
+    got = fx.ade_switch_study(st, n_episodes=E, n_steps=N, seed=3)
+    for key, row in got.items():
+        rule, eve = key.split("/")
+        src, ade = bob_for(Config(replace(st, prediction=rule, eve=eve), policy="ade",
+                                  n_steps=N))
+        T = ade.period
+        table = None if eve == "naive" else np.full((2, 10), T)
+        lp, ups, downs, in_pp, blind = [], 0, 0, 0, 0
+        for e in range(E):
+            bob = BobController(src, ade)
+            x = sample_path(src, N, np.random.default_rng([3, 4, e]))
+            for tr in track(bob.tracker, bob.pulls(x)):
+                if tr.last_pull == tr.n and bob.mode == 1:
+                    lp.append(predict_leakage(tr, T, table, rule=rule))
+            modes = [0] + [m for _, m, _ in bob.decisions]
+            ups += int(np.sum(np.diff(modes) > 0))
+            downs += int(np.sum(np.diff(modes) < 0))
+            ends = [n for n, _, _ in bob.decisions[1:]] + [N]
+            in_pp += sum(b - a for (a, m, _), b in zip(bob.decisions, ends, strict=True) if m)
+            blind += len(bob.tracker.blind_steps)
+        assert row["pp_pulls"] == len(lp) > 0
+        assert row["l_per_mean"] == pytest.approx(np.mean(lp), abs=1e-12)
+        assert row["l_per_below_l_min"] == pytest.approx(np.mean(np.array(lp) < 0.4))
+        assert (row["switches_to_periodic"], row["switches_to_goal"]) == (ups / E, downs / E)
+        assert row["periodic_share"] == pytest.approx(in_pp / (E * N), abs=1e-12)
+        want = blind / max(1, round(in_pp / T)) if eve == "naive" else 0.0
+        assert row["blind_updates_per_pp_interval"] == pytest.approx(want, abs=1e-12)
+    assert got["pull/naive"]["switches_to_goal"] > 0 and got["interval/naive"][
+        "blind_updates_per_pp_interval"] > 0
+    # the share above L_max follows the setting's l_max
+    cfg = Config(Setting(), policy="mpi", n_steps=60)
+    src, _ = bob_for(cfg)
+    ep = simulate_config(cfg, np.random.default_rng(1))
+    for l_max in (0.3, 0.6, 0.9):
+        got_above = fx._episode_metrics(ep, src.matrix_powers(10), 1.0, l_max)["above_lmax"]
+        assert got_above == np.mean(ep.leakage > l_max + 1e-12)
+    assert len({float(np.mean(ep.leakage > v)) for v in (0.3, 0.6, 0.9)}) > 1
+    src, pol = bob_for(cfg)
+    with pytest.raises(InvalidArgument) as err:
+        simulate(src, pol, 10, np.random.default_rng(0), beta=1.0, D=1,
+                 observer=lambda n, bob: None)
+    assert err.value.argument == "observer"

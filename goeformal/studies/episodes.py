@@ -153,6 +153,7 @@ def simulate(
     states: ArrayLike | None = None,
     progress: Callable[[int, int], None] | None = None,
     traces: dict | None = None,
+    observer: Callable[[int, BobController], None] | None = None,
 ) -> EpisodeResult:
     """Simulate one episode of ``n_steps`` steps (step 0 is a pull of ``s(0) ~ mu0``).
 
@@ -166,7 +167,10 @@ def simulate(
     ``progress(done, n_steps)`` is called about every 1 % of the steps (long episodes).
     ``traces``, a dict shared by the episodes of one configuration, keeps Eve's trace per
     pull pattern of a fixed policy (it depends on the pattern only), so episodes with the
-    same pattern, e.g. every PP episode, compute it once.
+    same pattern, e.g. every PP episode, compute it once. ``observer(n, controller)``
+    (ADE only) is called once Eve has observed step ``n``, before Bob decides at a pull
+    ``n`` (``controller.mode`` is then the mode of the interval ending at ``n``): it reads
+    what the record lacks, e.g. ADE's own predictions, from this one episode loop.
 
     Examples
     --------
@@ -206,6 +210,9 @@ def simulate(
     stride = max(1, n_steps // 100)
     D = tracker.D
     fixed = isinstance(bob, TimingPolicy)
+    if observer is not None and (fixed or not callable(observer)):
+        raise InvalidArgument("observer", "observer must be a callable, and only with ADE "
+                              "(a fixed policy's trace is read out in batches)")
     # A fixed policy's pulls follow from the path alone, and Eve's trace from the pulls
     # alone: episodes with the same pattern (every PP episode) share one trace.
     y = pull_pattern(x, bob) if fixed else None  # type: ignore[arg-type]
@@ -234,6 +241,8 @@ def simulate(
             pulls[n] = tracker.last_pull == n
             if g >= 0:
                 guess[n - D] = g
+            if observer is not None:
+                observer(n, controller)
             if progress is not None and (n + 1) % stride == 0:
                 progress(n + 1, n_steps)
     # Bob's estimate and reward follow from the pulls: the last received state, aged.

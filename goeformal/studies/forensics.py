@@ -97,27 +97,30 @@ class Reading:
 # --------------------------------------------------------------------------- episodes
 
 
-def _episode_metrics(res: ex.EpisodeResult, powers: np.ndarray, beta: float) -> dict:
+def _episode_metrics(res: ex.EpisodeResult, powers: np.ndarray, beta: float,
+                     l_max: float) -> dict:
     """Every variant of the metrics one episode gives (accuracies over all steps or over
-    silent steps; realised or expected reward)."""
+    silent steps; realised or expected reward), on the episode's
+    :meth:`~goeformal.studies.episodes.EpisodeResult.summary` at the setting's ``l_max``."""
     x, est, pulls = res.states, res.estimates, res.pulls
     steps = np.arange(x.size)
     last = np.maximum.accumulate(np.where(pulls, steps, 0))
     expected = np.where(pulls, 1.0 - beta, powers[steps - last, x[last], est])
     judged = res.eve_guess >= 0
     silent = ~pulls
+    s = res.summary(l_max)
     out = {
-        "leak": float(res.leakage.mean()),
-        "reward_realised": float(res.rewards.mean()),
+        "leak": s["mean_leakage"],
+        "reward_realised": s["mean_reward"],
         "reward_expected": float(expected.mean()),
-        "bob_all": float(np.mean(est == x)),
+        "bob_all": s["bob_accuracy"],
         "bob_silent": float(np.mean(est[silent] == x[silent])) if silent.any() else math.nan,
-        "eve_all": float(np.mean(res.eve_guess[judged] == x[judged])),
+        "eve_all": math.nan if s["eve_accuracy"] is None else s["eve_accuracy"],
         "eve_silent": (float(np.mean(res.eve_guess[judged & silent] == x[judged & silent]))
                        if (judged & silent).any() else math.nan),
-        "above_lmax": float(np.mean(res.leakage > 0.6 + ex.LEAKAGE_ATOL)),
-        "periodic": float(res.mode.mean()),
-        **{k: float(v) for k, v in res.switches().items()},
+        "above_lmax": s["above_lmax_fraction"],
+        "periodic": s["periodic_fraction"],
+        **{k: float(s[k]) for k in res.switches()},  # type: ignore[arg-type]
     }
     return out
 
@@ -129,7 +132,8 @@ def _run_config(config: ex.Config, seed: int, c: int, n_episodes: int) -> dict:
     powers = src.matrix_powers(config.setting.t_max)
     traces: dict = {}
     rows = [_episode_metrics(ex.simulate_config(config, np.random.default_rng([seed, c, e]),
-                                                traces=traces), powers, config.setting.beta)
+                                                traces=traces), powers,
+                               config.setting.beta, config.setting.l_max)
             for e in range(n_episodes)]
     with warnings.catch_warnings():  # a metric undefined in every episode stays NaN
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -360,47 +364,50 @@ def ade_switch_study(
     (the prediction Alg. 1 compares with ``L_min``): its mean and the share below ``L_min``;
     for the naive Eve also the share of PP intervals she cannot explain through ``σ`` (her
     blind updates). Episodes draw from ``default_rng([seed, 4, e])`` (the Fig. 7 row D = 5's
-    ADE configuration index) so the numbers belong to the Fig. 7 episodes.
+    ADE configuration index) so the numbers belong to the Fig. 7 episodes. Each episode is
+    one :func:`~goeformal.studies.episodes.simulate` run, whose ``observer`` reads ``L_per``
+    and the blind updates from Bob's controller; the switches and the share in PP are the
+    episode's :meth:`~goeformal.studies.episodes.EpisodeResult.summary`.
     """
-    from goeformal.chains import sample_path
-    from goeformal.countermeasures import BobController, predict_leakage
-    from goeformal.eavesdropping import track
-
     base = ex.Setting() if base is None else base
     n_episodes = check_int(n_episodes, "n_episodes", low=1)
     n_steps = check_int(n_steps, "n_steps", low=2)
-    out: dict[str, dict] = {}
-    for rule, eve in itertools.product(("interval", "pull"), ("naive", "aware")):
-        st = replace(base, prediction=rule, eve=eve)  # type: ignore[arg-type]
-        src, ade = ex.bob_for(ex.Config(st, policy="ade", n_steps=n_steps))
-        S, T = src.n_states, ade.period  # type: ignore[union-attr]
-        per_table = None if eve == "naive" else np.full((2, S), T)
-        ups, downs, periodic, l_per, blind = [], [], [], [], []
-        for e in range(n_episodes):
-            x = sample_path(src, n_steps, np.random.default_rng([seed, 4, e]))
-            bob = BobController(src, ade)
-            tracker = bob.tracker
-            assert tracker is not None
-            n_blind = len(tracker.blind_steps)
-            for tr in track(tracker, bob.pulls(x)):
-                if tr.last_pull == tr.n and bob.mode == 1:  # a pull made in PP mode
-                    l_per.append(predict_leakage(tr, T, per_table, rule=rule))
-            modes = np.array([0] + [m for _, m, _ in bob.decisions])
-            ups.append(int(np.sum(np.diff(modes) > 0)))
-            downs.append(int(np.sum(np.diff(modes) < 0)))
-            at = np.array([n for n, _, _ in bob.decisions] + [n_steps])
-            periodic.append(float(np.sum(np.diff(at) * modes[1:]) / n_steps))
-            blind.append(len(tracker.blind_steps) - n_blind)
-        lp = np.array(l_per)
-        pp_intervals = max(1, round(float(np.sum(periodic)) * n_steps / T))
-        out[f"{rule}/{eve}"] = {
-            "switches_to_periodic": float(np.mean(ups)),
-            "switches_to_goal": float(np.mean(downs)),
-            "periodic_share": float(np.mean(periodic)),
-            "pp_pulls": int(lp.size),
-            "l_per_mean": float(lp.mean()) if lp.size else math.nan,
-            "l_per_below_l_min": float(np.mean(lp < st.l_min)) if lp.size else math.nan,
-            "blind_updates_per_pp_interval": (float(np.sum(blind)) / pp_intervals
-                                              if eve == "naive" else 0.0),
-        }
-    return out
+    return {f"{rule}/{eve}": _switch_row(replace(base, prediction=rule, eve=eve),  # type: ignore[arg-type]
+                                         n_episodes, n_steps, seed)
+            for rule, eve in itertools.product(("interval", "pull"), ("naive", "aware"))}
+
+
+def _switch_row(st: ex.Setting, n_episodes: int, n_steps: int, seed: int) -> dict:
+    """One row of :func:`ade_switch_study`: ADE's episodes at ``st``."""
+    from goeformal.countermeasures import PERIODIC, BobController, predict_leakage
+
+    src, ade = ex.bob_for(ex.Config(st, policy="ade", n_steps=n_steps))
+    T = ade.period  # type: ignore[union-attr]
+    per_table = None if st.eve == "naive" else np.full((2, src.n_states), T)
+    l_per: list[float] = []
+    blind = 0  # blind updates of Eve's tracker, over the episodes
+
+    def observe(n: int, bob: BobController) -> None:
+        nonlocal blind
+        tr = bob.tracker
+        assert tr is not None
+        if tr.last_pull == n and bob.mode == PERIODIC:  # a pull made in PP mode
+            l_per.append(predict_leakage(tr, T, per_table, rule=st.prediction))
+        if n == n_steps - 1:
+            blind += len(tr.blind_steps)
+
+    eps = [ex.simulate(src, ade, n_steps, np.random.default_rng([seed, 4, e]), beta=st.beta,
+                       observer=observe).summary() for e in range(n_episodes)]
+    periodic = [s["periodic_fraction"] for s in eps]
+    lp = np.array(l_per)
+    pp_intervals = max(1, round(float(np.sum(periodic)) * n_steps / T))
+    return {
+        "switches_to_periodic": float(np.mean([s["switches_to_periodic"] for s in eps])),
+        "switches_to_goal": float(np.mean([s["switches_to_goal"] for s in eps])),
+        "periodic_share": float(np.mean(periodic)),
+        "pp_pulls": int(lp.size),
+        "l_per_mean": float(lp.mean()) if lp.size else math.nan,
+        "l_per_below_l_min": float(np.mean(lp < st.l_min)) if lp.size else math.nan,
+        "blind_updates_per_pp_interval": (blind / pp_intervals if st.eve == "naive"
+                                          else 0.0),
+    }
