@@ -44,7 +44,7 @@ from goeformal._validation import PROB_ATOL, _as_float_array, check_int, check_r
 from goeformal.chains import MarkovSource
 from goeformal.errors import InvalidArgument
 from goeformal.game.model import TimingGame
-from goeformal.scheduling import TimingPolicy
+from goeformal.scheduling import SchedulingProblem, TimingPolicy
 
 __all__ = ["TimingPOSG", "informed_eve_values", "periodic_values", "policy_pull_table"]
 
@@ -143,11 +143,17 @@ class TimingPOSG:
         return self.source.matrix_powers(self.t_max)
 
     @cached_property
+    def scheduling_problem(self) -> SchedulingProblem:
+        """The same chain, pull cost, ``T_max`` and discount as Bob's scheduling problem."""
+        return SchedulingProblem(self.source, beta=self.beta, t_max=self.t_max,
+                                 gamma=self.gamma)
+
+    @property
     def map_reward(self) -> NDArray[np.float64]:
-        """``m[Δ - 1, s] = max_j (P^Δ)[s, j]``, Bob's reward of waiting at age ``Δ``."""
-        out = self.powers[1:].max(axis=2)
-        out.setflags(write=False)
-        return out
+        """``m[Δ - 1, s] = max_j (P^Δ)[s, j]``, Bob's reward of waiting at age ``Δ``: the
+        probability his MAP estimate is right, i.e. :attr:`SchedulingProblem.map_reward`
+        transposed (a read-only view)."""
+        return self.scheduling_problem.map_reward.T
 
     @cached_property
     def guess_hit(self) -> NDArray[np.float64]:
