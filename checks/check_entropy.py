@@ -15,7 +15,7 @@ _ANY = st.one_of(
 )
 
 POLICIES = gs.scheduling_cases(_ANY).flatmap(
-    lambda c: st.tuples(st.just(c), gs.timing_policies(c.chain.n, c.t_max))
+    lambda c: st.tuples(st.just(c), gs.timing_policies(c.chain.n, t_max=c.t_max))
 )
 PERIODIC = gs.scheduling_cases(_ANY).flatmap(
     lambda c: st.tuples(

@@ -16,7 +16,7 @@ _CHAINS = st.one_of(gs.ergodic_chains(), gs.with_zeros_chains(), gs.near_determi
 PROBLEMS = gs.scheduling_cases(_CHAINS)
 SMALL_PROBLEMS = gs.scheduling_cases(_CHAINS, policies_limit=81)
 WITH_POLICY = PROBLEMS.flatmap(
-    lambda c: st.tuples(st.just(c), gs.timing_policies(c.chain.n, c.t_max))
+    lambda c: st.tuples(st.just(c), gs.timing_policies(c.chain.n, t_max=c.t_max))
 )
 
 

@@ -136,7 +136,7 @@ def periodic_with_mu0(draw):
         mu0 = np.zeros(chain.n)
         for r in range(d):
             block = tuple(i for i in range(chain.n) if chain.labels[i] == r)
-            mu0 += draw(gs.distributions(chain.n, block)) / d
+            mu0 += draw(gs.distributions(chain.n, support=block)) / d
     return chain, mu0, draw(st.integers(1, 5))
 
 

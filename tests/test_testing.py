@@ -96,7 +96,7 @@ def test_chooser_matches_path_enumeration(src, t_max, n, D):
 @SMALL
 @given(
     SOURCES.flatmap(lambda s: st.tuples(
-        st.just(s), gs.timing_policies(s.n_states, 3), gs.timing_policies(s.n_states, 3)
+        st.just(s), gs.timing_policies(s.n_states, t_max=3), gs.timing_policies(s.n_states, t_max=3)
     )),
     st.integers(0, 5),
     st.integers(0, 2),
@@ -414,3 +414,50 @@ def test_strategies_refuse_bad_ranges():
         gs.markov_sources(kind="chaotic")
     with pytest.raises(InvalidArgument, match="mu0"):
         gs.markov_sources(mu0="uniform")
+
+
+@pytest.mark.parametrize(("make", "argument"), [
+    (lambda: gs.ergodic_chains(n_min=5, n_max=2), "n_min"),
+    (lambda: gs.ergodic_chains(n_min=0), "n_min"),
+    (lambda: gs.with_zeros_chains(n_max=2.5), "n_max"),
+    (lambda: gs.iid_chains(n_min=3, n_max=2), "n_min"),
+    (lambda: gs.near_deterministic_chains(n_min=4, n_max=3), "n_min"),
+    (lambda: gs.near_deterministic_chains(ergodic="yes"), "ergodic"),
+    (lambda: gs.periodic_chains(n_max=1), "n_max"),
+    (lambda: gs.periodic_chains(n_min=4, n_max=3), "n_min"),
+    (lambda: gs.periodic_chains(d_max=1), "d_max"),
+    (lambda: gs.reducible_chains(n_max=1), "n_max"),
+    (lambda: gs.any_chains(n_max=1), "n_max"),
+    (lambda: gs.distributions(0), "n"),
+    (lambda: gs.distributions(3, support=(3,)), "support"),
+    (lambda: gs.distributions(3, support=()), "support"),
+    (lambda: gs.timing_policies(0), "n"),
+    (lambda: gs.timing_policies(2, t_max=0), "t_max"),
+    (lambda: gs.eve_models(t_max=(3, 1)), "t_max"),
+    (lambda: gs.pull_patterns("model", 3), "model"),
+    (lambda: gs.timing_games(horizon=0), "horizon"),
+    (lambda: gs.timing_games(D=(2, 1)), "D"),
+])
+def test_strategies_name_the_bad_argument_when_built(make, argument):
+    """Refused when the strategy is built (not at the first draw), by goeformal's
+    InvalidArgument naming the argument."""
+    with pytest.raises(InvalidArgument) as exc:
+        make()
+    assert exc.value.argument == argument
+
+
+def test_strategy_sizes_are_keyword_only():
+    with pytest.raises(TypeError):
+        gs.ergodic_chains(2, 4)
+    with pytest.raises(TypeError):
+        gs.timing_policies(2, 3)
+
+
+@settings(max_examples=30, derandomize=True, database=None, deadline=None)
+@given(gs.ergodic_chains(n_min=3, n_max=3), gs.periodic_chains(n_min=4, n_max=4, d_max=2),
+       gs.distributions(4, support=(1, 3)))
+def test_strategy_sizes_are_honoured(chain, periodic, law):
+    assert chain.n == 3 and chain.kind == "ergodic"
+    assert is_irreducible(chain.P) and period(chain.P) == 1
+    assert periodic.n == 4 and periodic.period == 2 == period(periodic.P)
+    assert law[0] == law[2] == 0 and abs(law.sum() - 1) <= ATOL

@@ -35,13 +35,14 @@ guaranteed by construction, not by filtering:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from hypothesis import assume
 from hypothesis import strategies as st
 
-from goeformal._validation import check_choice, check_int, check_type
+from goeformal._validation import check_choice, check_int, check_interval, check_type
 from goeformal.chains import MarkovSource
 from goeformal.eavesdropping import EveModel
 from goeformal.errors import InvalidArgument
@@ -135,16 +136,37 @@ def _force_cycle_and_loop(draw, W: np.ndarray, positive: st.SearchStrategy) -> N
     W[perm[0], perm[0]] = max(W[perm[0], perm[0]], draw(positive))
 
 
+def _sizes(n_min: object, n_max: object, *, low: int = 1, low_max: int = 1) -> tuple[int, int]:
+    """``(n_min, n_max)`` as ints with ``low <= n_min <= n_max`` and ``n_max >= low_max``
+    (:class:`~goeformal.errors.InvalidArgument` naming the argument otherwise)."""
+    lo = check_int(n_min, "n_min", low=low)
+    hi = check_int(n_max, "n_max", low=max(low, low_max))
+    check_interval(lo, hi, "n_min", "n_max")
+    return lo, hi
+
+
 @st.composite
-def ergodic_chains(draw, n_min: int = 2, n_max: int = 4) -> Chain:
+def _ergodic_chains(draw: st.DrawFn, n_min: int, n_max: int) -> Chain:
     n = draw(st.integers(n_min, n_max))
     W = np.array(draw(_square(n, st.integers(0, 9))), dtype=float)
     _force_cycle_and_loop(draw, W, st.integers(1, 9))
     return Chain("ergodic", _freeze(W))
 
 
+def ergodic_chains(*, n_min: int = 2, n_max: int = 4) -> st.SearchStrategy[Chain]:
+    """An irreducible aperiodic :class:`Chain` (a drawn Hamiltonian cycle and one
+    self-loop are forced positive, the other weights are any of ``0..9``).
+
+    Parameters
+    ----------
+    n_min, n_max : int
+        The range of the number of states (keyword-only; ``1 <= n_min <= n_max``).
+    """
+    return _ergodic_chains(*_sizes(n_min, n_max))
+
+
 @st.composite
-def periodic_chains(draw, n_max: int = 5, d_max: int | None = None, n_min: int = 2) -> Chain:
+def _periodic_chains(draw: st.DrawFn, n_max: int, d_max: int | None, n_min: int) -> Chain:
     n = draw(st.integers(max(2, n_min), n_max))
     d = draw(st.integers(2, min(n, d_max or n)))
     labels = list(range(d)) + draw(st.lists(st.integers(0, d - 1), min_size=n - d, max_size=n - d))
@@ -158,8 +180,28 @@ def periodic_chains(draw, n_max: int = 5, d_max: int | None = None, n_min: int =
     return Chain("periodic", _freeze(W), labels=tuple(labels))
 
 
+def periodic_chains(
+    *, n_max: int = 5, d_max: int | None = None, n_min: int = 2
+) -> st.SearchStrategy[Chain]:
+    """An irreducible :class:`Chain` of period ``d >= 2``, with its cyclic classes
+    (``labels``): each state moves to every state of the next class.
+
+    Parameters
+    ----------
+    n_max, n_min : int
+        The range of the number of states (keyword-only; ``n_min <= n_max``,
+        ``n_max >= 2``; below 2 states count as 2).
+    d_max : int, optional
+        The largest period (default: the number of states).
+    """
+    lo, hi = _sizes(n_min, n_max, low_max=2)
+    if d_max is not None:
+        d_max = check_int(d_max, "d_max", low=2)
+    return _periodic_chains(hi, d_max, lo)
+
+
 @st.composite
-def reducible_chains(draw, n_max: int = 5, n_min: int = 2) -> Chain:
+def _reducible_chains(draw: st.DrawFn, n_max: int, n_min: int) -> Chain:
     transient = draw(st.booleans()) if n_max >= 3 else False
     n_blocks_total = draw(st.integers(max(2, n_min - int(transient)), n_max - int(transient)))
     size_a = draw(st.integers(1, n_blocks_total - 1))
@@ -179,8 +221,22 @@ def reducible_chains(draw, n_max: int = 5, n_min: int = 2) -> Chain:
     return Chain("reducible", _freeze(W), blocks=(tuple(a), tuple(b)))
 
 
+def reducible_chains(*, n_max: int = 5, n_min: int = 2) -> st.SearchStrategy[Chain]:
+    """A reducible :class:`Chain`: two closed ergodic blocks (``blocks``) and, maybe, one
+    transient state that reaches every state.
+
+    Parameters
+    ----------
+    n_max, n_min : int
+        The range of the number of states (keyword-only; ``n_min <= n_max``,
+        ``n_max >= 2``).
+    """
+    lo, hi = _sizes(n_min, n_max, low_max=2)
+    return _reducible_chains(hi, lo)
+
+
 @st.composite
-def near_deterministic_chains(draw, n_min: int = 2, n_max: int = 4, ergodic: bool = False) -> Chain:
+def _near_deterministic_chains(draw: st.DrawFn, n_min: int, n_max: int, ergodic: bool) -> Chain:
     n = draw(st.integers(n_min, n_max))
     eps = draw(st.sampled_from(EPSILONS))
     W = np.array(draw(_square(n, st.integers(0, 9))), dtype=float) * eps
@@ -192,8 +248,27 @@ def near_deterministic_chains(draw, n_min: int = 2, n_max: int = 4, ergodic: boo
     return Chain("near_deterministic" + ("_ergodic" if ergodic else ""), _freeze(W))
 
 
+def near_deterministic_chains(
+    *, n_min: int = 2, n_max: int = 4, ergodic: bool = False
+) -> st.SearchStrategy[Chain]:
+    """A :class:`Chain` with one dominant transition per row (weight 1), the others
+    ``eps * w`` with ``eps`` down to ``1e-6``.
+
+    Parameters
+    ----------
+    n_min, n_max : int
+        The range of the number of states (keyword-only; ``1 <= n_min <= n_max``).
+    ergodic : bool
+        Force a Hamiltonian cycle and a self-loop (carried by the small weights if need
+        be), so the chain is irreducible and aperiodic.
+    """
+    lo, hi = _sizes(n_min, n_max)
+    check_type(ergodic, "ergodic", bool)
+    return _near_deterministic_chains(lo, hi, ergodic)
+
+
 @st.composite
-def with_zeros_chains(draw, n_min: int = 2, n_max: int = 4) -> Chain:
+def _with_zeros_chains(draw: st.DrawFn, n_min: int, n_max: int) -> Chain:
     n = draw(st.integers(n_min, n_max))
     W = np.array(draw(_square(n, st.integers(0, 9))), dtype=float)
     for i in range(n):
@@ -202,16 +277,46 @@ def with_zeros_chains(draw, n_min: int = 2, n_max: int = 4) -> Chain:
     return Chain("with_zeros", _freeze(W))
 
 
+def with_zeros_chains(*, n_min: int = 2, n_max: int = 4) -> st.SearchStrategy[Chain]:
+    """A :class:`Chain` of arbitrary weights in ``0..9`` with at least one positive per
+    row (reducible, periodic, with transient states... anything).
+
+    Parameters
+    ----------
+    n_min, n_max : int
+        The range of the number of states (keyword-only; ``1 <= n_min <= n_max``).
+    """
+    return _with_zeros_chains(*_sizes(n_min, n_max))
+
+
 @st.composite
-def iid_chains(draw, n_min: int = 2, n_max: int = 4) -> Chain:
-    """An i.i.d. source: every row of ``P`` is the same law (zeros allowed)."""
+def _iid_chains(draw: st.DrawFn, n_min: int, n_max: int) -> Chain:
     n = draw(st.integers(n_min, n_max))
     row = draw(st.lists(st.integers(0, 9), min_size=n, max_size=n).filter(lambda r: sum(r) > 0))
     return Chain("iid", _freeze(np.array([row] * n, dtype=float)))
 
 
-def any_chains(n_max: int = 4) -> st.SearchStrategy[Chain]:
-    """Every kind (the smoother must be exact on any chain)."""
+def iid_chains(*, n_min: int = 2, n_max: int = 4) -> st.SearchStrategy[Chain]:
+    """An i.i.d. source as a :class:`Chain`: every row of ``P`` is the same law (zeros
+    allowed).
+
+    Parameters
+    ----------
+    n_min, n_max : int
+        The range of the number of states (keyword-only; ``1 <= n_min <= n_max``).
+    """
+    return _iid_chains(*_sizes(n_min, n_max))
+
+
+def any_chains(*, n_max: int = 4) -> st.SearchStrategy[Chain]:
+    """A :class:`Chain` of every kind (the smoother must be exact on any chain).
+
+    Parameters
+    ----------
+    n_max : int
+        The largest number of states (keyword-only, ``>= 2``).
+    """
+    n_max = check_int(n_max, "n_max", low=2)
     return st.one_of(
         ergodic_chains(n_max=n_max),
         with_zeros_chains(n_max=n_max),
@@ -225,15 +330,33 @@ def any_chains(n_max: int = 4) -> st.SearchStrategy[Chain]:
 
 
 @st.composite
-def distributions(draw, n: int, support: tuple[int, ...] | None = None) -> np.ndarray:
-    """A law on ``0..n-1`` from integer weights (point masses included), supported in
-    ``support`` if given."""
+def _distributions(draw: st.DrawFn, n: int, support: tuple[int, ...] | None) -> np.ndarray:
     idx = list(range(n)) if support is None else list(support)
     w = np.zeros(n)
     w[idx] = draw(st.lists(st.integers(0, 9), min_size=len(idx), max_size=len(idx)))
     if w.sum() == 0:
         w[draw(st.sampled_from(idx))] = 1
     return w / w.sum()
+
+
+def distributions(
+    n: int, *, support: Sequence[int] | None = None
+) -> st.SearchStrategy[np.ndarray]:
+    """A law on ``0..n-1`` from integer weights in ``0..9`` (point masses included).
+
+    Parameters
+    ----------
+    n : int
+        The number of points, ``>= 1``.
+    support : sequence of int, optional
+        Keyword-only: the points that may have positive mass (default: all).
+    """
+    n = check_int(n, "n", low=1)
+    if support is not None:
+        support = tuple(check_int(i, "support", low=0, high=n - 1) for i in support)
+        if not support:
+            raise InvalidArgument("support", "support must name at least one point")
+    return _distributions(n, support)
 
 
 def _stationary_block(P: np.ndarray, block: list[int]) -> np.ndarray:
@@ -260,9 +383,25 @@ def stationary_of(chain: Chain, weights: tuple[float, ...] | None = None) -> np.
 
 
 @st.composite
-def timing_policies(draw, n: int, t_max: int | None = None) -> TimingPolicy:
+def _timing_policies(draw: st.DrawFn, n: int, t_max: int | None) -> TimingPolicy:
     T = draw(st.integers(1, 4)) if t_max is None else t_max
     return TimingPolicy(np.array(draw(st.lists(st.integers(1, T), min_size=n, max_size=n))), T)
+
+
+def timing_policies(n: int, *, t_max: int | None = None) -> st.SearchStrategy[TimingPolicy]:
+    """A stationary timing policy ``σ ∈ {1..T_max}^n`` (paper, Section III).
+
+    Parameters
+    ----------
+    n : int
+        The number of states, ``>= 1``.
+    t_max : int, optional
+        Keyword-only: the largest interval ``T_max`` (default: drawn in ``1..4``).
+    """
+    n = check_int(n, "n", low=1)
+    if t_max is not None:
+        t_max = check_int(t_max, "t_max", low=1)
+    return _timing_policies(n, t_max)
 
 
 # --------------------------------------------------------------------------- Eve cases
@@ -270,6 +409,10 @@ def timing_policies(draw, n: int, t_max: int | None = None) -> TimingPolicy:
 
 @dataclass(frozen=True)
 class EveCase:
+    """What :func:`eve_cases` draws: a chain, ``μ0``, a timing policy ``σ`` with its
+    ``T_max``, and a state path of positive probability (``n = len(path) - 1``), with the
+    derived ``source``, ``policy``, ``model`` and ``pulls`` (Bob's pulls along the path)."""
+
     chain: Chain
     mu0: tuple[float, ...]
     sigma: tuple[int, ...]
@@ -306,7 +449,7 @@ def _has_entropy(chain: Chain, mu0: np.ndarray) -> bool:
 
 @st.composite
 def eve_cases(
-    draw,
+    draw: st.DrawFn,
     chains: st.SearchStrategy[Chain] | None = None,
     *,
     n_max: int = 7,
@@ -358,6 +501,9 @@ def eve_cases(
 
 @dataclass(frozen=True)
 class SchedulingCase:
+    """What :func:`scheduling_cases` draws: a chain, ``μ0``, ``β``, ``γ`` and ``T_max``;
+    ``problem`` is the :class:`~goeformal.scheduling.SchedulingProblem` they define."""
+
     chain: Chain
     mu0: tuple[float, ...]
     beta: float
@@ -375,7 +521,7 @@ GAMMAS = (0.0, 0.3, 0.5, 0.8, 0.9, 0.95, 0.99)
 
 @st.composite
 def scheduling_cases(
-    draw,
+    draw: st.DrawFn,
     chains: st.SearchStrategy[Chain] | None = None,
     *,
     gammas: tuple[float, ...] = GAMMAS,
@@ -437,7 +583,7 @@ def chains(kind: str = "any", n_states: int | tuple[int, int] = (2, 4)) -> st.Se
 
 @st.composite
 def _sources(
-    draw, chain_strategy: st.SearchStrategy[Chain], mu0: str, entropy: bool = True
+    draw: st.DrawFn, chain_strategy: st.SearchStrategy[Chain], mu0: str, entropy: bool = True
 ) -> MarkovSource:
     chain = draw(chain_strategy)
     if mu0 == "stationary":
@@ -485,31 +631,44 @@ def markov_sources(
 
 
 @st.composite
-def eve_models(
-    draw,
-    sources: st.SearchStrategy[MarkovSource] | None = None,
-    *,
-    t_max: int | tuple[int, int] = (1, 4),
-    periodic: bool = False,
+def _eve_models(
+    draw: st.DrawFn,
+    sources: st.SearchStrategy[MarkovSource] | None,
+    lo: int,
+    hi: int,
+    periodic: bool,
 ) -> EveModel:
-    """An :class:`~goeformal.eavesdropping.EveModel`: a source (from ``sources``, default
-    :func:`markov_sources`) and a timing policy with ``t_max`` drawn in the range given
-    (``σ`` constant if ``periodic``)."""
-    lo, hi = _bounds(t_max, "t_max", 1)
     src = draw(markov_sources() if sources is None else sources)
     T = draw(st.integers(lo, hi))
     if periodic:
         return EveModel(src, TimingPolicy.periodic(draw(st.integers(1, T)), src.n_states, T))
-    return EveModel(src, draw(timing_policies(src.n_states, T)))
+    return EveModel(src, draw(timing_policies(src.n_states, t_max=T)))
+
+
+def eve_models(
+    sources: st.SearchStrategy[MarkovSource] | None = None,
+    *,
+    t_max: int | tuple[int, int] = (1, 4),
+    periodic: bool = False,
+) -> st.SearchStrategy[EveModel]:
+    """An :class:`~goeformal.eavesdropping.EveModel`: a source and a timing policy.
+
+    Parameters
+    ----------
+    sources : SearchStrategy of MarkovSource, optional
+        Where the source comes from (default :func:`markov_sources`).
+    t_max : int or (int, int)
+        ``T_max``, or the range it is drawn in.
+    periodic : bool
+        A constant ``σ`` (Theorem 2's periodic pulling).
+    """
+    lo, hi = _bounds(t_max, "t_max", 1)
+    check_type(periodic, "periodic", bool)
+    return _eve_models(sources, lo, hi, periodic)
 
 
 @st.composite
-def pull_patterns(draw, model: EveModel, n: int) -> np.ndarray:
-    """A pull pattern ``y(0..n)`` of positive probability under ``model``: a state path
-    is drawn from ``(P, μ0)`` (only transitions of positive probability) and Bob's pulls
-    on it follow ``σ``. Shrinks towards the lowest-numbered states."""
-    check_type(model, "model", EveModel)
-    n = check_int(n, "n", low=0)
+def _pull_patterns(draw: st.DrawFn, model: EveModel, n: int) -> np.ndarray:
     P, mu0 = model.source.P, model.source.mu0
     path = [draw(st.sampled_from(np.flatnonzero(mu0 > 0).tolist()))]
     for _ in range(n):
@@ -517,29 +676,38 @@ def pull_patterns(draw, model: EveModel, n: int) -> np.ndarray:
     return pulls_of_path(np.asarray(path), model.policy.sigma)
 
 
+def pull_patterns(model: EveModel, n: int) -> st.SearchStrategy[np.ndarray]:
+    """A pull pattern ``y(0..n)`` of positive probability under ``model``: a state path
+    is drawn from ``(P, μ0)`` (only transitions of positive probability) and Bob's pulls
+    on it follow ``σ``. Shrinks towards the lowest-numbered states.
+
+    Parameters
+    ----------
+    model : EveModel
+        The source and Bob's ``σ``.
+    n : int
+        The last step, ``>= 0`` (the pattern has ``n + 1`` entries).
+    """
+    check_type(model, "model", EveModel)
+    return _pull_patterns(model, check_int(n, "n", low=0))
+
+
 @st.composite
-def timing_games(
-    draw,
-    sources: st.SearchStrategy[MarkovSource] | None = None,
-    *,
-    horizon: int | tuple[int, int] = (1, 4),
-    D: int | tuple[int, int] = (0, 2),
-    t_max: int | tuple[int, int] | None = None,
+def _timing_games(
+    draw: st.DrawFn,
+    sources: st.SearchStrategy[MarkovSource] | None,
+    horizon: tuple[int, int],
+    D: tuple[int, int],
+    t_max: tuple[int, int] | None,
 ) -> TimingGame:
-    """A small :class:`~goeformal.game.TimingGame`: a source (default: ergodic or with
-    zeros, 2-3 states, any ``μ0``), ``horizon`` and ``D`` in the ranges given,
-    ``β, ε ∈ {0, 0.1, ..., 2}`` and ``t_max`` (default ``1..3`` for two states,
-    ``1..2`` above, so the tables stay small)."""
     if sources is None:
         sources = _sources(
             st.one_of(ergodic_chains(n_max=3), with_zeros_chains(n_max=3)), "any", entropy=False
         )
     src = draw(sources)
-    h_lo, h_hi = _bounds(horizon, "horizon", 1)
-    d_lo, d_hi = _bounds(D, "D", 0)
-    t_lo, t_hi = (1, 3 if src.n_states <= 2 else 2) if t_max is None else _bounds(
-        t_max, "t_max", 1
-    )
+    h_lo, h_hi = horizon
+    d_lo, d_hi = D
+    t_lo, t_hi = (1, 3 if src.n_states <= 2 else 2) if t_max is None else t_max
     return TimingGame(
         src,
         horizon=draw(st.integers(h_lo, h_hi)),
@@ -547,4 +715,32 @@ def timing_games(
         beta=draw(st.integers(0, 20)) / 10,
         epsilon=draw(st.integers(0, 20)) / 10,
         t_max=draw(st.integers(t_lo, t_hi)),
+    )
+
+
+def timing_games(
+    sources: st.SearchStrategy[MarkovSource] | None = None,
+    *,
+    horizon: int | tuple[int, int] = (1, 4),
+    D: int | tuple[int, int] = (0, 2),
+    t_max: int | tuple[int, int] | None = None,
+) -> st.SearchStrategy[TimingGame]:
+    """A small :class:`~goeformal.game.TimingGame` with ``β, ε ∈ {0, 0.1, ..., 2}``.
+
+    Parameters
+    ----------
+    sources : SearchStrategy of MarkovSource, optional
+        Where the source comes from (default: ergodic or with zeros, 2-3 states, any
+        ``μ0``).
+    horizon, D : int or (int, int)
+        The horizon ``N`` and Eve's delay ``D``, or the ranges they are drawn in.
+    t_max : int or (int, int), optional
+        ``T_max`` or its range (default ``1..3`` for two states, ``1..2`` above, so the
+        tables stay small).
+    """
+    return _timing_games(
+        sources,
+        _bounds(horizon, "horizon", 1),
+        _bounds(D, "D", 0),
+        None if t_max is None else _bounds(t_max, "t_max", 1),
     )
