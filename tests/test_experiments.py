@@ -388,7 +388,7 @@ def test_forensics_default_reading_is_the_reproduction_and_scores_are_distances(
             want.append(0.0)  # β = 1
         else:
             want.append(P[n - last][ep.states[last]].max())
-    got = fx._episode_metrics(ep, P, 1.0, 0.6)["reward_expected"]
+    got = fx._episode_metrics(ep, P, 0.6)["reward_expected"]
     assert got == pytest.approx(np.mean(want), abs=1e-12)
     perfect = {"fig3": dict(fx.PAPER["fig3"]), "grid": dict(fx.PAPER["grid"]),
                "fig7": {d: dict(v) for d, v in fx.PAPER["fig7"].items()}}
@@ -444,7 +444,7 @@ def test_forensics_switch_study_reads_bob_at_pp_pulls_and_uses_the_settings_l_ma
     src, _ = bob_for(cfg)
     ep = simulate_config(cfg, np.random.default_rng(1))
     for l_max in (0.3, 0.6, 0.9):
-        got_above = fx._episode_metrics(ep, src.matrix_powers(10), 1.0, l_max)["above_lmax"]
+        got_above = fx._episode_metrics(ep, src.matrix_powers(10), l_max)["above_lmax"]
         assert got_above == np.mean(ep.leakage > l_max + 1e-12)
     assert len({float(np.mean(ep.leakage > v)) for v in (0.3, 0.6, 0.9)}) > 1
     src, pol = bob_for(cfg)

@@ -108,6 +108,16 @@ class EpisodeResult(Result):
     mode: NDArray[np.int64]
     D: int
 
+    def expected_rewards(self, powers: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Bob's reward at every step in expectation given what he knows (eq.
+        effective_reward): ``1 - β`` at a pull (as realised), else ``(P^Δ)[s_last, ŝ(n)]``,
+        the probability that his estimate is right. ``powers`` holds ``P^0..P^T_max``
+        (``MarkovSource.matrix_powers(t_max)``)."""
+        steps = np.arange(self.states.size)
+        last = np.maximum.accumulate(np.where(self.pulls, steps, 0))
+        return np.where(self.pulls, self.rewards,
+                        powers[steps - last, self.states[last], self.estimates])
+
     def switches(self) -> dict[str, int]:
         """How often ADE's mode changed: ``to_periodic`` (σ → PP, ``L_sem >= L_max``) and
         ``to_goal`` (PP → σ, ``L_per < L_min``); both 0 for a fixed policy."""

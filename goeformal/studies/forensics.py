@@ -97,15 +97,12 @@ class Reading:
 # --------------------------------------------------------------------------- episodes
 
 
-def _episode_metrics(res: ex.EpisodeResult, powers: np.ndarray, beta: float,
-                     l_max: float) -> dict:
+def _episode_metrics(res: ex.EpisodeResult, powers: np.ndarray, l_max: float) -> dict:
     """Every variant of the metrics one episode gives (accuracies over all steps or over
     silent steps; realised or expected reward), on the episode's
     :meth:`~goeformal.studies.episodes.EpisodeResult.summary` at the setting's ``l_max``."""
     x, est, pulls = res.states, res.estimates, res.pulls
-    steps = np.arange(x.size)
-    last = np.maximum.accumulate(np.where(pulls, steps, 0))
-    expected = np.where(pulls, 1.0 - beta, powers[steps - last, x[last], est])
+    expected = res.expected_rewards(powers)
     judged = res.eve_guess >= 0
     silent = ~pulls
     s = res.summary(l_max)
@@ -133,7 +130,7 @@ def _run_config(config: ex.Config, seed: int, c: int, n_episodes: int) -> dict:
     traces: dict = {}
     rows = [_episode_metrics(ex.simulate_config(config, np.random.default_rng([seed, c, e]),
                                                 traces=traces), powers,
-                               config.setting.beta, config.setting.l_max)
+                               config.setting.l_max)
             for e in range(n_episodes)]
     with warnings.catch_warnings():  # a metric undefined in every episode stays NaN
         warnings.simplefilter("ignore", RuntimeWarning)

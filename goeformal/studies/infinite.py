@@ -25,9 +25,8 @@ from typing import Any
 import numpy as np
 
 from goeformal._validation import check_int, check_real, check_type
-from goeformal.chains import MarkovSource, sample_path
+from goeformal.chains import MarkovSource
 from goeformal.countermeasures import ADE, BobController
-from goeformal.eavesdropping import track
 from goeformal.errors import InvalidArgument
 from goeformal.game import (
     HSVIResult,
@@ -43,6 +42,7 @@ from goeformal.scheduling import (
     TimingPolicy,
     schedule_baselines,
 )
+from goeformal.studies.episodes import simulate
 
 __all__ = [
     "DEFAULT_RELATIVE_GAP",
@@ -69,31 +69,20 @@ def ade_estimate(
     check_type(ade, "ade", ADE)
     episodes = check_int(episodes, "episodes", low=2)
     seed = check_int(seed, "seed", low=0)
-    g, S = posg.gamma, posg.n_states
+    g = posg.gamma
     K = max(1, math.ceil(math.log(DISCOUNT_CUTOFF) / math.log(g)))
-    mapr = posg.map_reward  # (T, S)
     weights = g ** np.arange(K)
     totals = np.empty(episodes)
     for e in range(episodes):
-        rng = np.random.default_rng([seed, e])
-        x = sample_path(posg.source, K, rng)
-        controller = BobController(posg.source, ade, None)
-        tracker = controller.tracker
-        assert tracker is not None
-        hit = np.empty(K)
-        pulls = np.zeros(K, dtype=bool)
-        for n, tr in enumerate(track(tracker, controller.pulls(x))):
-            hit[n] = float(tr.beliefs()[0].max())
-            pulls[n] = tr.last_pull == n
-            if n == K - 1:
-                break
-        steps = np.arange(K)
-        last = np.maximum.accumulate(np.where(pulls, steps, 0))
-        age = steps - last
-        reward = np.where(pulls, posg.offset,
-                          mapr[np.clip(age, 1, posg.t_max) - 1, x[last]])
+        hit = np.empty(K)  # Eve's probability of a right guess of s(n): max φ_E(n; 0)
+
+        def see(n: int, controller: BobController, hit: np.ndarray = hit) -> None:
+            hit[n] = float(controller.tracker.beliefs()[0].max())  # type: ignore[union-attr]
+
+        ep = simulate(posg.source, ade, K, np.random.default_rng([seed, e]), beta=posg.beta,
+                      observer=see)
+        reward = ep.expected_rewards(posg.powers)
         totals[e] = float(weights @ (reward - posg.epsilon * hit))
-    del S
     return {"estimate": float(totals.mean()),
             "stderr": float(totals.std(ddof=1) / math.sqrt(episodes)),
             "episodes": episodes, "steps": K}
