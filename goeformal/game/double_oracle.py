@@ -52,6 +52,7 @@ from goeformal.game.lp import (
     CertifiedResult,
     EpigraphMaster,
     _make_certificate,
+    eve_from_multipliers,
 )
 from goeformal.game.model import (
     MIXTURE_NEG_ATOL,
@@ -733,12 +734,7 @@ def _eve_strategy(lam: NDArray[np.float64], J: NDArray[np.float64], supported: N
     by stationarity in ``u_i``); her MAP guess against ``J`` where the multipliers
     vanish (``ε = 0``) and her blind guess on the patterns no working-set policy reaches
     (any guess is optimal there in the restricted game)."""
-    S = J.shape[1]
-    sums = lam.sum(axis=1, keepdims=True)
-    q = np.eye(S)[J.argmax(axis=1)]
-    if eps > 0:
-        q = np.where(sums > 0.5 * eps, lam / np.where(sums > 0, sums, 1.0), q)
-    return np.where(supported[:, None], q, blind)
+    return np.where(supported[:, None], eve_from_multipliers(lam, J, eps), blind)
 
 
 def solve_double_oracle(

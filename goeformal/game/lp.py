@@ -54,6 +54,7 @@ __all__ = [
     "MatrixGameSolution",
     "PayoffMatrix",
     "certify",
+    "eve_from_multipliers",
     "payoff_matrix",
     "payoff_matrix_shape",
     "solve_compact",
@@ -435,6 +436,19 @@ def _epigraph_matrix(K: int, S: int) -> sp.csr_matrix:
     return sp.kron(sp.eye(K, format="csr"), np.ones((S, 1)), format="csr")
 
 
+def eve_from_multipliers(
+    lam: NDArray[np.float64], J: NDArray[np.float64], eps: float
+) -> NDArray[np.float64]:
+    """Eve's behavioural strategy ``q[i, s]`` from the epigraph multipliers ``λ >= 0`` of a
+    compact (or sequence-form) LP: stationarity in ``u_i`` gives ``Σ_s λ[i, s] = ε``, so
+    ``q = λ / ε`` row by row; where a row's multipliers vanish (a pattern Bob's solution
+    never produces, or ``ε = 0``) her MAP guess against the joint ``J[i, s]`` (lowest
+    state on ties). The one reading of Eve's equilibrium strategy of every LP solver."""
+    sums = lam.sum(axis=1, keepdims=True)
+    br = np.eye(J.shape[1])[J.argmax(axis=1)]
+    return np.where(sums > 0.5 * eps, lam / np.where(sums > 0, sums, 1.0), br) if eps > 0 else br
+
+
 def solve_compact(
     tables: GameTables, *, solver: LPSolver = "HIGHS", tol: float = DEFAULT_TOL
 ) -> Equilibrium:
@@ -466,10 +480,7 @@ def solve_compact(
     xs = np.clip(np.asarray(x.value, dtype=float), 0.0, None)
     xs /= xs.sum()
     lam = np.clip(np.asarray(epi.dual_value, dtype=float), 0.0, None).reshape(K, S)
-    sums = lam.sum(axis=1, keepdims=True)
-    J = np.einsum("b,bks->ks", xs, tables.flat_joint)
-    br = np.eye(S)[J.argmax(axis=1)]
-    q = np.where(sums > 0.5 * eps, lam / np.where(sums > 0, sums, 1.0), br) if eps > 0 else br
+    q = eve_from_multipliers(lam, np.einsum("b,bks->ks", xs, tables.flat_joint), eps)
     primal = float(prob.value)
     # Dual objective: the multiplier w of sum(x) = 1, i.e. the LP dual
     # min w  s.t.  w >= R_σ - sum_{i,s} λ[i, s] W_σ[i, s]  (equal to Eve's guarantee).

@@ -59,6 +59,7 @@ from goeformal.game.lp import (
     EpigraphMaster,
     _epigraph_matrix,
     _make_certificate,
+    eve_from_multipliers,
 )
 from goeformal.game.model import Pattern, TimingGame
 
@@ -671,10 +672,7 @@ def solve_sequence_form(
         r, lam, primal, dual, status = _solve_full(tree)
     seconds = time.perf_counter() - t0
     lam = np.clip(lam, 0.0, None)  # epigraph multipliers
-    sums = lam.sum(axis=1, keepdims=True)
-    J = (tree.joint @ r).reshape(K, S)
-    br = np.eye(S)[J.argmax(axis=1)]
-    q = np.where(sums > 0.5 * eps, lam / np.where(sums > 0, sums, 1.0), br) if eps > 0 else br
+    q = eve_from_multipliers(lam, (tree.joint @ r).reshape(K, S), eps)
     bob_g = history_guarantee(tree, r)
     eve_g, _ = history_best_response(tree, q)
     cert = _make_certificate(primal, primal, dual, bob_g, eve_g, tol)
