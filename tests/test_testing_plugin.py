@@ -38,10 +38,12 @@ def _env() -> dict[str, str]:
     return {k: v for k, v in os.environ.items() if k != "PYTEST_DISABLE_PLUGIN_AUTOLOAD"}
 
 
-def _pytest(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
+def _pytest(tmp_path: Path, *args: str,
+            env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *args],
-        cwd=tmp_path, capture_output=True, text=True, timeout=600, env=_env(),
+        cwd=tmp_path, capture_output=True, text=True, timeout=600,
+        env=_env() if env is None else env,
     )
 
 
@@ -100,8 +102,17 @@ def test_profiles_are_left_alone_unless_asked(tmp_path):
         "    print('PROFILE', settings.get_current_profile_name(), settings().max_examples)\n",
         encoding="utf-8",
     )
-    plain = _pytest(tmp_path, "test_p.py", "-q", "-s")
-    assert "PROFILE default 100" in plain.stdout, plain.stdout
+    # Without the option the active profile is whatever hypothesis picks without the
+    # plugin: "default", or "ci" where hypothesis detects a CI server (the CI variable,
+    # among others). Both environments are run, so the test means the same everywhere.
+    for env in (_env(), {**_env(), "CI": "true"}):
+        plain = _pytest(tmp_path, "test_p.py", "-q", "-s", env=env)
+        alone = _pytest(tmp_path, "test_p.py", "-q", "-s", "-p", "no:goeformal", env=env)
+        line = re.search(r"^PROFILE .*$", plain.stdout, re.M)
+        assert line is not None, plain.stdout
+        assert not line.group(0).startswith("PROFILE goeformal-"), plain.stdout
+        assert re.search(r"^PROFILE .*$", alone.stdout, re.M).group(0) == line.group(0), (
+            plain.stdout, alone.stdout)
     for arg in ("--goeformal-profile=thorough", "--hypothesis-profile=goeformal-thorough"):
         asked = _pytest(tmp_path, "test_p.py", "-q", "-s", arg)
         assert "PROFILE goeformal-thorough 5000" in asked.stdout, (arg, asked.stdout)
