@@ -83,8 +83,10 @@ def plot(results: list[dict]) -> Path:
         tr = r["trace"]
         sec = [max(row[0], 1e-2) for row in tr]
         label = f"γ={r['game']['gamma']}, ε={r['game']['epsilon']}"
-        line, = ax.plot(sec, [row[2] for row in tr], drawstyle="steps-post", label=label)
-        ax.plot(sec, [row[1] for row in tr], drawstyle="steps-post", color=line.get_color(),
+        # the certified bounds: the best so far (trace columns 5 and 6; 1 and 2 are the
+        # raw LP bounds of each trial)
+        line, = ax.plot(sec, [row[6] for row in tr], drawstyle="steps-post", label=label)
+        ax.plot(sec, [row[5] for row in tr], drawstyle="steps-post", color=line.get_color(),
                 linestyle="--")
     ax.set_xscale("log")
     ax.set_xlabel("seconds")

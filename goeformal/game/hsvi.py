@@ -42,7 +42,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from goeformal._results import Result, SolverResult
@@ -115,30 +114,62 @@ class _LP:
         for key, val in (("output_flag", False), ("primal_feasibility_tolerance", LP_TOL),
                          ("dual_feasibility_tolerance", LP_TOL), ("presolve", "off")):
             self.h.setOptionValue(key, val)
+        self._int: NDArray[np.int32] = np.zeros(0, dtype=np.int32)
+
+    def _integrality(self, n: int) -> NDArray[np.int32]:
+        """All-continuous integrality markers for ``n`` columns (reused buffer)."""
+        if len(self._int) < n:
+            self._int = np.zeros(2 * n, dtype=np.int32)
+        return self._int[:n]
 
     def solve(self, c: NDArray, A: NDArray, row_lo: NDArray, row_hi: NDArray,
               col_lo: NDArray, col_hi: NDArray) -> tuple[NDArray, NDArray, float]:
+        """Solve ``max c x`` s.t. ``row_lo <= A x <= row_hi``, ``col_lo <= x <= col_hi``
+        (``A`` dense); returns ``(x, row duals, objective)``."""
         hs = self.hs
-        lp = hs.HighsLp()
-        lp.num_col_, lp.num_row_ = A.shape[1], A.shape[0]
-        lp.col_cost_ = c
-        lp.col_lower_, lp.col_upper_ = col_lo, col_hi
-        lp.row_lower_, lp.row_upper_ = row_lo, row_hi
-        lp.sense_ = hs.ObjSense.kMaximize
-        A = np.where(np.abs(A) < ROUNDOFF_ZERO, 0.0, A)  # denormal round-off confuses the simplex
-        M = sp.csc_matrix(A)
-        lp.a_matrix_.format_ = hs.MatrixFormat.kColwise
-        lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = (
-            M.indptr, M.indices, M.data)
-        for presolve in ("off", "on"):  # a rare numerical failure: retry with presolve
-            self.h.setOptionValue("presolve", presolve)
-            self.h.clearModel()
-            self.h.passModel(lp)
+        n_row, n_col = A.shape
+        # column-wise sparse form straight from the dense matrix, passed as arrays: a
+        # HighsLp object and a scipy matrix cost more than the simplex on these small LPs.
+        # Denormal round-off confuses the simplex, so tiny entries are dropped.
+        At = A.T
+        keep = np.abs(At) >= ROUNDOFF_ZERO
+        cols, rows = np.nonzero(keep)
+        start = np.zeros(n_col + 1, dtype=np.int32)
+        np.cumsum(np.bincount(cols, minlength=n_col), out=start[1:])
+        model = (n_col, n_row, int(rows.size), int(hs.MatrixFormat.kColwise),
+                 int(hs.ObjSense.kMaximize), 0.0, c, col_lo, col_hi, row_lo, row_hi,
+                 start, rows.astype(np.int32), At[keep], self._integrality(n_col))
+        self.h.clearModel()
+        self.h.passModel(*model)
+        return self._run(model)
+
+    def add_rows(self, A: NDArray, row_lo: NDArray, row_hi: NDArray
+                 ) -> tuple[NDArray, NDArray, float]:
+        """Append rows ``row_lo <= A x <= row_hi`` to the last LP and re-solve it, warm
+        started from its basis (the cutting planes of the upper stage LP); the duals of
+        the new rows follow the old ones'."""
+        keep = np.abs(A) >= ROUNDOFF_ZERO
+        rows, cols = np.nonzero(keep)
+        start = np.zeros(A.shape[0], dtype=np.int32)
+        np.cumsum(np.bincount(rows, minlength=A.shape[0])[:-1], out=start[1:])
+        self.h.addRows(A.shape[0], row_lo, row_hi, int(cols.size), start,
+                       cols.astype(np.int32), A[keep])
+        return self._run(None)
+
+    def _run(self, model: tuple | None) -> tuple[NDArray, NDArray, float]:
+        hs = self.hs
+        self.h.run()
+        status = self.h.getModelStatus()
+        if status != hs.HighsModelStatus.kOptimal:  # a rare numerical failure: retry
+            if model is None:  # cold, from the model as it stands
+                self.h.clearSolver()
+            else:
+                self.h.clearModel()
+                self.h.passModel(*model)
+            self.h.setOptionValue("presolve", "on")
             self.h.run()
+            self.h.setOptionValue("presolve", "off")
             status = self.h.getModelStatus()
-            if status == hs.HighsModelStatus.kOptimal:
-                break
-        self.h.setOptionValue("presolve", "off")
         if status != hs.HighsModelStatus.kOptimal:
             raise _LPFailure(f"HSVI stage LP not solved: {self.h.modelStatusToString(status)}")
         sol = self.h.getSolution()
@@ -250,42 +281,56 @@ class _Bounds:
 
         iw = start(Aw_all, b) if has_w else np.zeros(0, dtype=np.int64)
         ip = start(Ap_all, b)
-        for rnd in range(MAX_CUT_ROUNDS + 1):
-            if rnd == MAX_CUT_ROUNDS:
-                iw, ip = np.arange(len(Aw_all)), np.arange(len(Ap_all))
-            Aw, Ap = Aw_all[iw], Ap_all[ip]
-            nw, n1 = len(Aw), len(Ap)
-            nv = 2 * S + 2
-            c = np.concatenate([np.full(S, self.rp),
-                                self.rw[d] if has_w else np.zeros(S), [gam, gam]])
-            A = np.zeros((S + nw + n1, nv))
-            A[:S, :S] = np.eye(S)
-            A[:S, S:2 * S] = np.eye(S)
-            A[S:S + nw, S:2 * S] = -Aw
-            A[S:S + nw, 2 * S] = 1.0
-            A[S + nw:, :S] = -Ap
-            A[S + nw:, 2 * S + 1] = 1.0
-            lo = np.concatenate([b, np.full(nw + n1, -np.inf)])
-            hi = np.concatenate([b, np.zeros(nw + n1)])
-            col_hi = np.concatenate([np.full(S, np.inf), np.full(S, np.inf if has_w else 0.0),
-                                     [np.inf, np.inf]])
-            col_lo = np.concatenate([np.zeros(2 * S), [-np.inf, -np.inf]])
-            if not has_w:  # no wait branch at Δ = T_max: its epigraph variable is 0
-                col_lo[2 * S] = col_hi[2 * S] = 0.0
-            x, dual, _ = self.lp.solve(c, A, lo, hi, col_lo, col_hi)
+        nv = 2 * S + 2
+
+        def rows(iw: NDArray, ip: NDArray) -> NDArray:
+            """Epigraph rows ``z_w <= α_i·w`` (i in iw), ``z_p <= (P^Δ α_j)·p`` (j in ip)."""
+            R = np.zeros((len(iw) + len(ip), nv))
+            R[:len(iw), S:2 * S] = -Aw_all[iw]
+            R[:len(iw), 2 * S] = 1.0
+            R[len(iw):, :S] = -Ap_all[ip]
+            R[len(iw):, 2 * S + 1] = 1.0
+            return R
+
+        c = np.concatenate([np.full(S, self.rp), self.rw[d] if has_w else np.zeros(S),
+                            [gam, gam]])
+        A = np.vstack([np.hstack([np.eye(S), np.eye(S), np.zeros((S, 2))]), rows(iw, ip)])
+        n_cut = len(iw) + len(ip)
+        col_hi = np.concatenate([np.full(S, np.inf), np.full(S, np.inf if has_w else 0.0),
+                                 [np.inf, np.inf]])
+        col_lo = np.concatenate([np.zeros(2 * S), [-np.inf, -np.inf]])
+        if not has_w:  # no wait branch at Δ = T_max: its epigraph variable is 0
+            col_lo[2 * S] = col_hi[2 * S] = 0.0
+        x, dual, _ = self.lp.solve(c, A, np.concatenate([b, np.full(n_cut, -np.inf)]),
+                                   np.concatenate([b, np.zeros(n_cut)]), col_lo, col_hi)
+        # the rows after the S mass rows, in order: which epigraph, which α-vector
+        kind_w = [np.ones(len(iw), bool), np.zeros(len(ip), bool)]
+        order = [iw, ip]
+        for rnd in range(1, MAX_CUT_ROUNDS + 1):
             p, w, zw, zp = x[:S], x[S:2 * S], x[2 * S], x[2 * S + 1]
-            cuts = 0
-            if has_w:
-                iw, added = _add_cuts(Aw_all, w, zw, iw)
-                cuts += added
-            ip, added = _add_cuts(Ap_all, p, zp, ip)
-            cuts += added
-            if not cuts:
+            if rnd == MAX_CUT_ROUNDS:  # every α-vector left
+                nw_new = np.setdiff1d(np.arange(len(Aw_all)), iw)
+                np_new = np.setdiff1d(np.arange(len(Ap_all)), ip)
+            else:
+                nw_new = _cuts(Aw_all, w, zw, iw) if has_w else iw[:0]
+                np_new = _cuts(Ap_all, p, zp, ip)
+            if not (len(nw_new) + len(np_new)):
                 break
+            iw, ip = np.concatenate([iw, nw_new]), np.concatenate([ip, np_new])
+            kind_w += [np.ones(len(nw_new), bool), np.zeros(len(np_new), bool)]
+            order += [nw_new, np_new]
+            R = rows(nw_new, np_new)
+            x, dual, _ = self.lp.add_rows(R, np.full(len(R), -np.inf), np.zeros(len(R)))
+        p = x[:S]
+        is_w = np.concatenate(kind_w)
+        which = np.concatenate(order)
+        cut_dual = np.abs(dual[S:])
+        mu, nu = cut_dual[is_w], cut_dual[~is_w]
+        Aw, Ap = Aw_all[which[is_w]], Ap_all[which[~is_w]]
+        nw = len(Aw)
         with np.errstate(divide="ignore", invalid="ignore"):
             pull = np.where(b > MASS_ATOL, np.clip(p, 0, None) / b, 0.0)
         pull = np.clip(pull, 0.0, 1.0)
-        mu, nu = np.abs(dual[S:S + nw]), np.abs(dual[S + nw:])
         cw = (mu / mu.sum()) @ Aw if nw and mu.sum() > 0 else (
             Aw[np.argmin(Aw @ b)] if nw else np.zeros(S))
         cp = (nu / nu.sum()) @ Ap if nu.sum() > 0 else Ap[np.argmin(Ap @ b)]
@@ -438,16 +483,14 @@ class _Bounds:
         return len(path)
 
 
-def _add_cuts(A: NDArray, x: NDArray, z: float, idx: NDArray) -> tuple[NDArray, int]:
-    """Add to ``idx`` the (up to :data:`CUTS_PER_ROUND`) rows of ``A`` that cut the
-    epigraph point ``z > A_i·x``; returns ``(idx, number added)``."""
+def _cuts(A: NDArray, x: NDArray, z: float, idx: NDArray) -> NDArray:
+    """The (up to :data:`CUTS_PER_ROUND`) rows of ``A`` outside ``idx`` that cut the
+    epigraph point, ``z > A_i·x``, most violated first."""
     vals = A @ x
-    bad = np.flatnonzero(vals < z - MASS_ATOL)
-    bad = bad[~np.isin(bad, idx)]
-    if not bad.size:
-        return idx, 0
-    bad = bad[np.argsort(vals[bad])[:CUTS_PER_ROUND]]
-    return np.concatenate([idx, bad]), int(bad.size)
+    cut = vals < z - MASS_ATOL
+    cut[idx] = False
+    bad = np.flatnonzero(cut)
+    return bad[np.argsort(vals[bad])[:CUTS_PER_ROUND]]
 
 
 @dataclass(frozen=True, eq=False)
