@@ -119,6 +119,26 @@ def test_graph_observations_cover_every_policy_pattern() -> None:
         assert set(tree.observations) == set(graph.observations)
 
 
+def test_prior_guess_is_the_blind_map_state() -> None:
+    """Eve's blind guess at ``(t, o)`` is the MAP state of ``μ0 P^t``, whatever ``o``: the
+    law is pushed forward here one step at a time, in plain Python."""
+    rng = np.random.default_rng(9)
+    for _ in range(10):
+        game = random_game(rng)
+        graph = pull_graph(game)
+        P = np.asarray(game.source.P).tolist()
+        law = list(np.asarray(game.source.mu0))
+        want = []
+        for _ in range(game.horizon):
+            want.append(max(range(game.n_states), key=lambda j: (law[j], -j)))
+            law = [sum(law[i] * P[i][j] for i in range(game.n_states))
+                   for j in range(game.n_states)]
+        got = graph.prior_guess()
+        assert got.shape == (graph.n_observations, game.n_states)
+        for row, (t, _o) in zip(got, graph.observations, strict=True):
+            assert row.tolist() == [float(j == want[t]) for j in range(game.n_states)]
+
+
 def test_history_relaxation_bounds_the_stationary_best_response() -> None:
     rng = np.random.default_rng(8)
     for _ in range(15):

@@ -177,11 +177,7 @@ class PullGraph(Result):
     def prior_guess(self) -> NDArray[np.float64]:
         """Eve's blind strategy: at ``(t, o)`` the MAP state of ``μ0 P^t`` (one-hot rows)."""
         g = self.game
-        law = np.asarray(g.source.mu0, dtype=float)
-        best = []
-        for _ in range(g.horizon):
-            best.append(int(law.argmax()))
-            law = law @ np.asarray(g.source.P)
+        best = (np.asarray(g.source.mu0) @ g.source.matrix_powers(g.horizon - 1)).argmax(axis=1)
         return np.eye(g.n_states)[[best[t] for t, _ in self.observations]]
 
     def rows_of(self, observations: Sequence[tuple[int, Pattern]]) -> NDArray[np.int64]:
