@@ -158,7 +158,7 @@ def _predictions(
             at_pull = silent.clone()
             at_pull.observe(True)
             value, guess = step_values(at_pull)
-            out[k] = float(value if rule == "pull" else max(worst, value))
+            out[k] = _rule_value(rule, [worst], value)
             if forecasts is not None:
                 forecasts[k] = {**walked, at_pull.n: (value, guess)}
             if not wanted:
@@ -170,24 +170,41 @@ def _predictions(
     return out
 
 
+def _rule_value(rule: str, silent: Sequence[float], at_pull: float) -> float:
+    """The prediction of one hypothetical interval from Eve's leakage at its silent steps
+    and at its pull: the pull's alone (``"pull"``) or the largest (``"interval"``)."""
+    return float(at_pull if rule == "pull" else max(max(silent, default=-np.inf), at_pull))
+
+
+def _walk_readouts(silent: EveTracker, last: int, pulls: set[int],
+                   branches: Sequence[int] = ()) -> tuple[Forecast, dict[int, EveTracker]]:
+    """Observe the ``last`` steps after ``silent.n`` on ``silent`` (a pull at the offsets in
+    ``pulls``, silence otherwise) and read every one out at once
+    (:meth:`~goeformal.eavesdropping.EveTracker.window_readouts`, the same numbers as the
+    step-by-step readout): ``{step: (L_E(n; D), guess)}``; and, for each offset ``k`` in
+    ``branches``, a copy of the walk that pulls at ``k`` instead (``{k: tracker}``)."""
+    n0 = silent.n
+    eps = list(silent._epochs)
+    forks: dict[int, EveTracker] = {}
+    for k in range(1, last + 1):
+        if k in branches:
+            forks[k] = silent.clone()
+            forks[k].observe(True)
+        silent.observe(k in pulls)
+        if k in pulls:
+            eps.append(silent._epochs[-1])
+    leak, guess = silent.window_readouts(eps, np.arange(n0 + 1, n0 + last + 1))
+    return {n0 + j + 1: (float(leak[j]), int(guess[j])) for j in range(last)}, forks
+
+
 def _predictions_batched(
     silent: EveTracker, wanted: list[int], rule: str, forecasts: dict[int, Forecast] | None
 ) -> dict[int, float]:
     """:func:`_predictions` on a one-mode tracker: walk the silence (cloning at each shorter
     candidate's pull), end the longest candidate with its pull, then read every step of
-    that walk out at once (:meth:`~goeformal.eavesdropping.EveTracker.window_readouts`,
-    the same numbers as the step-by-step readout)."""
+    that walk out at once (:func:`_walk_readouts`)."""
     n0, last = silent.n, wanted[-1]
-    eps = list(silent._epochs)
-    pulls: dict[int, EveTracker] = {}
-    for k in range(1, last + 1):
-        if k < last and k in wanted:
-            pulls[k] = silent.clone()
-            pulls[k].observe(True)
-        silent.observe(k == last)
-    eps.append(silent._epochs[-1])
-    leak, guess = silent.window_readouts(eps, np.arange(n0 + 1, n0 + last + 1))
-    steps = {n0 + j + 1: (float(leak[j]), int(guess[j])) for j in range(last)}
+    steps, pulls = _walk_readouts(silent, last, {last}, wanted[:-1])
     out: dict[int, float] = {}
     for k in wanted:
         if k == last:
@@ -195,8 +212,7 @@ def _predictions_batched(
         else:
             v, gg = pulls[k].window_readouts(list(pulls[k]._epochs), np.array([n0 + k]))
             value, g = float(v[0]), int(gg[0])
-        worst = max((steps[n0 + j][0] for j in range(1, k)), default=-np.inf)
-        out[k] = float(value if rule == "pull" else max(worst, value))
+        out[k] = _rule_value(rule, [steps[n0 + j][0] for j in range(1, k)], value)
         if forecasts is not None:
             forecasts[k] = {**{n0 + j: steps[n0 + j] for j in range(1, k)}, n0 + k: (value, g)}
     return out
@@ -361,24 +377,15 @@ class ADE:
             return {}
         n0 = tracker.n
         ends = np.cumsum(taus)
-        pulls = set(ends.tolist())
-        eps = list(silent._epochs)
-        for k in range(1, int(ends[-1]) + 1):
-            silent.observe(k in pulls)
-            if k in pulls:
-                eps.append(silent._epochs[-1])
-        leak, guess = silent.window_readouts(eps, np.arange(n0 + 1, n0 + int(ends[-1]) + 1))
+        steps, _ = _walk_readouts(silent, int(ends[-1]), set(ends.tolist()))
         out: dict[tuple[int, int], tuple[float, Forecast]] = {}
-        start = 0
+        t = n0
         for tau in taus:
-            t = n0 + start
-            seg = {t + i: (float(leak[start + i - 1]), int(guess[start + i - 1]))
-                   for i in range(1, tau + 1)}
-            worst = max((seg[t + i][0] for i in range(1, tau)), default=-np.inf)
-            value = seg[t + tau][0]
-            out[(mode, t)] = (float(value if self.prediction == "pull" else max(worst, value)),
-                              seg)
-            start += tau
+            seg = {t + i: steps[t + i] for i in range(1, tau + 1)}
+            value = _rule_value(self.prediction, [seg[t + i][0] for i in range(1, tau)],
+                                seg[t + tau][0])
+            out[(mode, t)] = (value, seg)
+            t += tau
         return out
 
     def eve_model(self, source: MarkovSource) -> EveModel:
