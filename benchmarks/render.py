@@ -565,6 +565,11 @@ def render_markdown(rep: dict[str, Any], files: list[str]) -> str:
 
     if do := rep.get("double_oracle") or double_oracle_result():
         L += [*double_oracle_section(do), ""]
+    from hsvi_speed import load as hsvi_speed_result  # benchmarks/hsvi_speed.py
+    from hsvi_speed import section as hsvi_speed_section
+
+    if hs := hsvi_speed_result():
+        L += [*hsvi_speed_section(hs), ""]
     if rep.get("notes"):
         L += ["## Notes", "", *rep["notes"], ""]
     if pr:

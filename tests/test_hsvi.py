@@ -285,3 +285,77 @@ def test_cli_infinite_refuses_the_finite_game_options(option, capsys) -> None:
     assert rc == 1 and err.out == ""
     lines = err.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"error: {option[0]}: ")
+
+
+
+def _epigraph_lp(rng: np.random.Generator, S: int, n_cuts: int):
+    """A random upper stage LP (``docs/game.md`` §9): ``p + w = b``, ``z_w <= α_i·w``,
+    ``z_p <= β_j·p``, maximise ``r_p·p + r_w·w + γ (z_w + z_p)``, with at least one wait
+    and one pull cut (so it is bounded), the first two cut rows being one of each."""
+    b = rng.dirichlet(np.ones(S))
+    is_w = np.r_[True, False, rng.random(n_cuts - 2) < 0.5]
+    nv = 2 * S + 2
+    A = np.zeros((S + n_cuts, nv))
+    A[:S, :S] = A[:S, S:2 * S] = np.eye(S)
+    for k, w in enumerate(is_w):
+        block = slice(S, 2 * S) if w else slice(0, S)
+        A[S + k, block] = -rng.uniform(-2, 3, size=S)
+        A[S + k, 2 * S + (0 if w else 1)] = 1.0
+    c = np.concatenate([rng.uniform(0, 1, 2 * S), [0.9, 0.9]])
+    lo = np.concatenate([b, np.full(n_cuts, -np.inf)])
+    hi = np.concatenate([b, np.zeros(n_cuts)])
+    col_lo = np.concatenate([np.zeros(2 * S), [-np.inf, -np.inf]])
+    return c, A, lo, hi, col_lo, np.full(nv, np.inf)
+
+
+def _assert_optimal(c, A, b, x, y, obj, S: int) -> None:
+    """``(x, y)`` is an optimal pair of the epigraph LP: ``x`` feasible, ``y`` dual feasible
+    (``c - Aᵀy <= 0`` on ``p, w >= 0``, ``= 0`` on the free ``z``, ``y >= 0`` on the cuts)
+    and both objectives equal ``obj``."""
+    tol = 1e-9
+    assert np.abs(A[:S] @ x - b).max() <= tol and (A[S:] @ x).max() <= tol
+    assert x[:2 * S].min() >= -tol
+    red = c - A.T @ y
+    assert red[:2 * S].max() <= tol and np.abs(red[2 * S:]).max() <= tol
+    assert y[S:].min() >= -tol
+    assert float(c @ x) == pytest.approx(obj, abs=tol)
+    assert float(y[:S] @ b) == pytest.approx(obj, abs=tol)
+
+
+def test_stage_lp_solve_matches_linprog() -> None:
+    """The array path to HiGHS against scipy's ``linprog`` on random stage LPs, with its
+    own optimality certificate."""
+    from scipy.optimize import linprog
+
+    from goeformal.game.hsvi import _LP
+
+    rng = np.random.default_rng(3)
+    lp = _LP()
+    for _ in range(40):
+        S = int(rng.integers(2, 8))
+        c, A, lo, hi, clo, chi = _epigraph_lp(rng, S, int(rng.integers(2, 15)))
+        x, y, obj = lp.solve(c, A, lo, hi, clo, chi)
+        ref = linprog(-c, A_ub=A[S:], b_ub=hi[S:], A_eq=A[:S], b_eq=lo[:S],
+                      bounds=list(zip(clo, chi, strict=True)), method="highs")
+        assert ref.status == 0
+        assert obj == pytest.approx(-ref.fun, abs=1e-8)
+        _assert_optimal(c, A, lo[:S], x, y, obj, S)
+
+
+def test_stage_lp_rows_added_warm_equal_a_cold_solve() -> None:
+    """Cutting planes added to the live model (warm started from its basis) give the
+    optimum of a cold solve of the whole LP, with a primal and duals (rows in the order
+    added) that certify it."""
+    from goeformal.game.hsvi import _LP
+
+    rng = np.random.default_rng(4)
+    warm, cold = _LP(), _LP()
+    for _ in range(40):
+        S = int(rng.integers(2, 8))
+        c, A, lo, hi, clo, chi = _epigraph_lp(rng, S, int(rng.integers(4, 20)))
+        k = S + 2 + int(rng.integers(0, len(A) - S - 2))  # rows 0..k-1 first, bounded
+        warm.solve(c, A[:k], lo[:k], hi[:k], clo, chi)
+        xw, yw, ow = warm.add_rows(A[k:], lo[k:], hi[k:])
+        _, _, oc = cold.solve(c, A, lo, hi, clo, chi)
+        assert ow == pytest.approx(oc, abs=1e-9)
+        _assert_optimal(c, A, lo[:S], xw, yw, ow, S)
