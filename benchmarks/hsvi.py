@@ -73,6 +73,7 @@ def rerun_ade(results: list[dict]) -> None:
 
 
 def plot(results: list[dict]) -> Path:
+    import numpy as np
     from matplotlib.figure import Figure
 
     from goeformal.studies.files import save_figure
@@ -83,13 +84,13 @@ def plot(results: list[dict]) -> Path:
         tr = r["trace"]
         sec = [max(row[0], 1e-2) for row in tr]
         label = f"γ={r['game']['gamma']}, ε={r['game']['epsilon']}"
-        # the certified bounds: the best so far (trace columns 5 and 6; 1 and 2 are the
-        # raw LP bounds of each trial)
-        line, = ax.plot(sec, [row[6] for row in tr], drawstyle="steps-post", label=label)
-        ax.plot(sec, [row[5] for row in tr], drawstyle="steps-post", color=line.get_color(),
-                linestyle="--")
+        # the trace holds each trial's raw LP bounds; the certified ones are the best so far
+        lower = np.maximum.accumulate([row[1] for row in tr])
+        upper = np.minimum.accumulate([row[2] for row in tr])
+        line, = ax.plot(sec, upper, drawstyle="steps-post", label=label)
+        ax.plot(sec, lower, drawstyle="steps-post", color=line.get_color(), linestyle="--")
     ax.set_xscale("log")
-    ax.set_xlabel("seconds")
+    ax.set_xlabel("HSVI wall time [s]")
     ax.set_ylabel("Bob's discounted payoff: upper (solid), lower (dashed)")
     ax.set_title("HSVI on the paper's chain (|S| = 30, T_max = 10, β = 1, D = 0)")
     ax.legend(fontsize=8)

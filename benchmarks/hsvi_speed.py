@@ -110,10 +110,14 @@ def section(res: dict[str, Any]) -> list[str]:
                  f"| [{n['lower']:.4f}, {n['upper']:.4f}] | {100 * o['relative_gap']:.2f} % "
                  f"| {100 * n['relative_gap']:.2f} % |")
     L += ["", "What changed: the stage LPs are passed to HiGHS as arrays (no `HighsLp` "
-          "object, no scipy matrix: on these LPs of about 90 rows that overhead was a third "
-          "of the solve), and the upper stage LP's cutting planes are added as rows to the "
-          "live model and re-solved from its basis instead of rebuilt "
-          "(`tests/test_hsvi.py::test_stage_lp_rows_added_warm_equal_a_cold_solve`)."]
+          "object, no scipy matrix; on 400 random LPs of up to 60 rows, 0.80 against "
+          "1.13 ms a solve with the same solutions bit for bit, measured once by hand), and "
+          "the upper stage LP's cutting planes are added as rows to the live model and "
+          "re-solved from its basis instead of rebuilt "
+          "(`tests/test_hsvi.py::test_stage_lp_rows_added_warm_equal_a_cold_solve`). The "
+          "two need not follow the same trajectory (a warm start may return another "
+          "optimal vertex of a degenerate stage LP, hence another valid α-vector), so they "
+          "are compared at equal time."]
     return L
 
 
