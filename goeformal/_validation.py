@@ -199,6 +199,7 @@ def check_interval(
     hi = check_real(high_value, high_name, low=low, high=high)
     if lo > hi:
         raise InvalidArgument(
-            low_name, f"{low_name} must be <= {high_name}, got {low_name}={lo}, {high_name}={hi}"
+            low_name, f"{low_name} must be <= {high_name}, got {low_name}={lo}, {high_name}={hi}",
+            also=(high_name,),
         )
     return lo, hi

@@ -20,6 +20,10 @@ class InvalidArgument(ValueError):
         ``"P"``, ``"pulls"``...).
     message : str
         The full, human-readable message; it starts with the argument's name.
+    also : tuple of str, optional
+        The other arguments of a joint constraint (``l_min <= l_max``): any of them may be
+        the one to change. :attr:`arguments` is ``(argument, *also)``; the CLI names the
+        one the user typed.
 
     Examples
     --------
@@ -32,9 +36,10 @@ class InvalidArgument(ValueError):
     beta | beta must be >= 0.0, got -1.0
     """
 
-    def __init__(self, argument: str, message: str) -> None:
+    def __init__(self, argument: str, message: str, *, also: tuple[str, ...] = ()) -> None:
         super().__init__(message)
         self.argument = argument
+        self.arguments = (argument, *also)
 
     def __reduce__(self):  # picklable across worker processes
         return (type(self), (self.argument, str(self)))

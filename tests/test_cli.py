@@ -160,6 +160,12 @@ def test_figure_bad_arguments(capsys, tmp_path, args, prefix):
         (("game", "--horizon", "0"), "error: --horizon: horizon must be >= 1"),
         (("game", "--epsilon", "1e12"), "error: --epsilon: beta and epsilon too large"),
         (("game", "--l-min", "0.9"), "error: --l-min: l_min must be <= l_max"),
+        # a joint constraint blames the side the user typed
+        (("game", "--l-max", "0.3"), "error: --l-max: l_min must be <= l_max"),
+        (("leakage", "--policy", "ade", "--l-max=0.3", "--steps", "5"),
+         "error: --l-max: l_min must be <= l_max"),
+        (("leakage", "--policy", "ade", "--l-min", "0.8", "--l-max", "0.7", "--steps", "5"),
+         "error: --l-min: l_min must be <= l_max"),
         (("reproduce", "--jobs", "0"), "error: --jobs: jobs must be >= 1"),
         # the message's own "scheduler: " is not repeated after the option
         (("reproduce", "--scheduler", "tcp://127.0.0.1:1"),

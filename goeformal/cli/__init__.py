@@ -29,15 +29,21 @@ _OPTION_OF = {"n_states": "--states", "t_max": "--tmax", "n_steps": "--steps", "
               "path": "--chain", "P": "--chain", "mu0": "--chain", "figures": "WHICH"}
 
 
-def _error_line(exc: Exception, command: str | None) -> str:
-    """``error: --option: message`` when the refused argument is an option of the command."""
+def _error_line(exc: Exception, args: list[str]) -> str:
+    """``error: --option: message`` when the refused argument is an option of the command
+    (of a joint constraint's arguments, the first one typed in ``args``)."""
     msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    cmd = typer.main.get_command(app).commands.get(command or "")  # type: ignore[attr-defined]
+    command = args[0] if args else ""
+    cmd = typer.main.get_command(app).commands.get(command)  # type: ignore[attr-defined]
     options = {o for p in getattr(cmd, "params", ()) for o in getattr(p, "opts", ())}
     if isinstance(exc, InvalidArgument):
-        option = _OPTION_OF.get(exc.argument, "--" + exc.argument.replace("_", "-"))
-        if option in options | {"WHICH"}:
-            return f"error: {option}: {msg.removeprefix(exc.argument + ': ')}"
+        named = [(a, _OPTION_OF.get(a, "--" + a.replace("_", "-"))) for a in exc.arguments]
+        named = [(a, o) for a, o in named if o in options | {"WHICH"}]
+        typed = [(a, o) for a, o in named
+                 if any(x == o or x.startswith(o + "=") for x in args[1:])]
+        if named:
+            argument, option = (typed or named)[0]
+            return f"error: {option}: {msg.removeprefix(argument + ': ')}"
     return f"error: {msg}"
 
 
@@ -78,7 +84,7 @@ def _main(argv: list[str] | None, handler: Interrupt) -> int:
             print(f"error: {exc.format_message().splitlines()[0]}", file=sys.stderr)  # type: ignore[attr-defined]
             return 2
         if isinstance(exc, ValueError | OSError | RuntimeError):
-            print(_error_line(exc, args[0] if args else None), file=sys.stderr)
+            print(_error_line(exc, args), file=sys.stderr)
             return 1
         raise
     if handler.count:
