@@ -214,6 +214,7 @@ CLI_CASES: tuple[tuple[tuple[str, ...], str | None], ...] = (
     (("leakage", "--states", "4", "--steps", "1000000000", "--json"), "--steps"),
     (("leakage", "--states", "4", "--steps", "200000", "--json"), "--trace"),
     (("leakage", "--states", "4", "--policy", "ade", "--l-min", "0.7"), "--l-min"),
+    (("leakage", "--states", "4", "--policy", "ade", "--l-max", "0.3"), "--l-max"),
     (("leakage", "--states", "1"), None),
     (("game", "--states", "9", "--tmax", "6", "--payoff", "entropy"), None),
     (("game", "--states", "2", "--epsilon", "-1"), "--epsilon"),
@@ -278,6 +279,8 @@ def render() -> str:
         "stderr, the option being the command's spelling of `.argument` (`n_states` is "
         "`--states`, `t_max` `--tmax`, `n_steps` `--steps`, a chain file's `path`, `P` or "
         "`mu0` `--chain`, `x_y` `--x-y`), or `error: message` when no option is at fault; "
+        "a joint constraint (`l_min <= l_max`) names all its arguments in `.arguments`, and "
+        "the line blames the first of them typed on the command line; "
         "the exit status is 1 (2 for a malformed option), and 130 after Ctrl-C.",
         "",
         "| entry point | argument | bad input | error |",
