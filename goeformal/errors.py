@@ -41,8 +41,8 @@ class InvalidArgument(ValueError):
         self.argument = argument
         self.arguments = (argument, *also)
 
-    def __reduce__(self):  # picklable across worker processes
-        return (type(self), (self.argument, str(self)))
+    def __reduce__(self):  # picklable across worker processes, with every argument named
+        return (type(self), (self.argument, str(self)), {"arguments": self.arguments})
 
 
 class ImpossibleObservationError(InvalidArgument):
