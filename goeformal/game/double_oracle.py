@@ -150,6 +150,8 @@ class PullGraph(Result):
     joint : scipy.sparse.csr_matrix, shape (K |S|, n_flows)
         Row ``i |S| + s``: the coefficient of ``v`` in ``W[observations[i], s]`` (which
         carries the weight ``γ^t`` of its step, as in :class:`GameTables`).
+    prior : ndarray, shape (N, |S|)
+        ``μ0 P^t`` for ``t < N``, the law of ``s(t)`` the flows start from.
     """
 
     game: TimingGame
@@ -161,6 +163,7 @@ class PullGraph(Result):
     joint: sp.csr_matrix
     n_action_flows: int
     index: dict[tuple[int, Pattern], int] = field(repr=False)
+    prior: NDArray[np.float64] = field(repr=False)
 
     @property
     def n_flows(self) -> int:
@@ -176,9 +179,8 @@ class PullGraph(Result):
 
     def prior_guess(self) -> NDArray[np.float64]:
         """Eve's blind strategy: at ``(t, o)`` the MAP state of ``μ0 P^t`` (one-hot rows)."""
-        g = self.game
-        best = (np.asarray(g.source.mu0) @ g.source.matrix_powers(g.horizon - 1)).argmax(axis=1)
-        return np.eye(g.n_states)[[best[t] for t, _ in self.observations]]
+        best = self.prior.argmax(axis=1)
+        return np.eye(self.game.n_states)[[best[t] for t, _ in self.observations]]
 
     def rows_of(self, observations: Sequence[tuple[int, Pattern]]) -> NDArray[np.int64]:
         """Positions of ``observations`` (e.g. a :class:`GameTables`') in :attr:`observations`."""
@@ -371,7 +373,7 @@ def pull_graph(game: TimingGame, *, max_variables: int = DEFAULT_MAX_VARIABLES) 
     jw = np.asarray(jv) * weight[np.asarray(jr, dtype=np.int64)] if jv else np.asarray(jv)
     joint = sp.csr_matrix((jw, (jr, jc)), shape=(len(observations) * S, n_flows))
     return PullGraph(game, tuple(observations), flow_eq, np.asarray(rhs), link,
-                     np.asarray(reward), joint, n_action, index)
+                     np.asarray(reward), joint, n_action, index, np.array(prior))
 
 
 @dataclass(frozen=True, eq=False)
