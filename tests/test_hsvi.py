@@ -353,9 +353,134 @@ def test_stage_lp_rows_added_warm_equal_a_cold_solve() -> None:
     for _ in range(40):
         S = int(rng.integers(2, 8))
         c, A, lo, hi, clo, chi = _epigraph_lp(rng, S, int(rng.integers(4, 20)))
-        k = S + 2 + int(rng.integers(0, len(A) - S - 2))  # rows 0..k-1 first, bounded
+        # rows 0..k-1 first (bounded), the rest in up to three batches, as the cut rounds do
+        k = S + 2 + int(rng.integers(0, len(A) - S - 2))
         warm.solve(c, A[:k], lo[:k], hi[:k], clo, chi)
-        xw, yw, ow = warm.add_rows(A[k:], lo[k:], hi[k:])
+        for part in np.array_split(np.arange(k, len(A)), int(rng.integers(1, 4))):
+            if part.size:
+                xw, yw, ow = warm.add_rows(A[part], lo[part], hi[part])
         _, _, oc = cold.solve(c, A, lo, hi, clo, chi)
         assert ow == pytest.approx(oc, abs=1e-9)
         _assert_optimal(c, A, lo[:S], xw, yw, ow, S)
+
+
+class _FailingOnce:
+    """A HiGHS instance whose first solve after each arming reports a solve error."""
+
+    def __init__(self, highs) -> None:
+        self._h, self.armed = highs, True
+
+    def getModelStatus(self):  # HiGHS's spelling
+        import highspy
+
+        if self.armed:
+            self.armed = False
+            return highspy.HighsModelStatus.kSolveError
+        return self._h.getModelStatus()
+
+    def __getattr__(self, name):
+        return getattr(self._h, name)
+
+
+def test_stage_lp_retries_a_failed_solve_cold_with_presolve() -> None:
+    """A solve HiGHS reports as failed is retried cold, with presolve (from the passed model
+    after ``solve``, from the model as it stands after ``add_rows``): the retry returns the
+    certified optimum and leaves presolve off again."""
+    from goeformal.game.hsvi import _LP
+
+    rng = np.random.default_rng(5)
+    lp = _LP()
+    lp.h = _FailingOnce(lp.h)
+    for _ in range(10):
+        S = int(rng.integers(2, 6))
+        c, A, lo, hi, clo, chi = _epigraph_lp(rng, S, int(rng.integers(4, 12)))
+        k = S + 2
+        lp.h.armed = True
+        x, y, obj = lp.solve(c, A[:k], lo[:k], hi[:k], clo, chi)
+        assert not lp.h.armed  # the failure was seen, and retried
+        _assert_optimal(c, A[:k], lo[:S], x, y, obj, S)
+        lp.h.armed = True
+        x, y, obj = lp.add_rows(A[k:], lo[k:], hi[k:])
+        assert not lp.h.armed
+        _assert_optimal(c, A, lo[:S], x, y, obj, S)
+        presolve = lp.h.getOptionValue("presolve")  # (status, value) in highspy >= 1.8
+        assert (presolve[-1] if isinstance(presolve, tuple) else presolve) == "off"
+
+
+def _full_stage_lp(bd, d: int, b: np.ndarray) -> float:
+    """Bob's upper stage LP at ``(d, b)`` against *every* α-vector, by ``linprog``."""
+    from scipy.optimize import linprog
+
+    g = bd.g
+    S, gam, has_w = g.n_states, g.gamma, d < g.t_max - 1
+    Aw = bd.alphas[d + 1] if has_w else np.zeros((0, S))
+    Ap = bd.Ap[d]
+    c = np.concatenate([np.full(S, bd.rp), bd.rw[d] if has_w else np.zeros(S), [gam, gam]])
+    R = np.zeros((len(Aw) + len(Ap), 2 * S + 2))
+    R[:len(Aw), S:2 * S], R[:len(Aw), 2 * S] = -Aw, 1.0
+    R[len(Aw):, :S], R[len(Aw):, 2 * S + 1] = -Ap, 1.0
+    bounds = ([(0, None)] * S + [(0, None if has_w else 0)] * S
+              + [(None, None) if has_w else (0, 0), (None, None)])
+    res = linprog(-c, A_ub=R, b_ub=np.zeros(len(R)), A_eq=np.hstack(
+        [np.eye(S), np.eye(S), np.zeros((S, 2))]), b_eq=b, bounds=bounds, method="highs")
+    assert res.status == 0
+    return -float(res.fun)
+
+
+@pytest.mark.parametrize("rounds", [1, 3])
+def test_upper_stage_lp_by_cutting_planes_equals_the_full_lp(monkeypatch, rounds) -> None:
+    """With 1 starting α-vector and 1 cut a round, the cutting planes (and, with one round,
+    the fallback to every α-vector) do the work: the stage value rebuilt from what
+    ``_upper_lp`` returns (Bob's pull law and Eve's dual-weighted continuations) equals the
+    LP over every α-vector, at every age, ``Δ = T_max`` (no wait branch) included."""
+    import goeformal.game.hsvi as H
+    from goeformal.game import TimingPOSG
+
+    monkeypatch.setattr(H, "STAGE_SUBSET", 1)
+    monkeypatch.setattr(H, "CUTS_PER_ROUND", 1)
+    monkeypatch.setattr(H, "MAX_CUT_ROUNDS", rounds)
+    added = []
+    real = H._LP.add_rows
+    monkeypatch.setattr(H._LP, "add_rows",
+                        lambda self, A, *a: added.append(len(A)) or real(self, A, *a))
+    rng = np.random.default_rng(3)  # a chain whose bounds keep many α-vectors
+    source = MarkovSource(random_ergodic(5, rng), mu0=rng.dirichlet(np.ones(5)))
+    posg = TimingPOSG(source, gamma=0.9, beta=0.5, epsilon=0.3, t_max=4)
+    bd = H._Bounds(posg, None)
+    for _ in range(30):
+        bd.trial(posg.initial_belief, 0.01 * posg.payoff_range)
+    assert max(len(a) for a in bd.alphas) > 2  # more α-vectors than the one to start from
+    added.clear()
+    S, T, gam = posg.n_states, posg.t_max, posg.gamma
+    for i in range(60):
+        d = i % T
+        b = rng.dirichlet(np.full(S, 0.3))
+        has_w = d < T - 1
+        Aw = bd.alphas[d + 1] if has_w else np.zeros((0, S))
+        pull, cw, cp = bd._upper_lp(d, b, Aw, bd.Ap[d])
+        p = b * pull
+        w = b - p
+        value = bd.rp * p.sum() + gam * (cp @ p)
+        if has_w:
+            value += bd.rw[d] @ w + gam * (cw @ w)
+        assert value == pytest.approx(_full_stage_lp(bd, d, b), abs=1e-7)
+    assert added  # the checks themselves went through cuts
+    if rounds == 1:  # and, past the last round, through the fallback to every α-vector
+        assert max(added) > 2  # one cut a side is at most 2 rows
+
+
+def test_stage_lp_rows_highs_refuses_fail_the_update() -> None:
+    """A coefficient beyond HiGHS's infinity makes it refuse the model or the rows: that is
+    an ``_LPFailure`` (the update is skipped), not a solve of the LP as it was."""
+    from goeformal.game.hsvi import _LP, _LPFailure
+
+    rng = np.random.default_rng(6)
+    c, A, lo, hi, clo, chi = _epigraph_lp(rng, 3, 6)
+    lp = _LP()
+    big = A.copy()
+    big[3, 0] = 1e16
+    with pytest.raises(_LPFailure, match="refused passModel"):
+        lp.solve(c, big, lo, hi, clo, chi)
+    lp.solve(c, A[:5], lo[:5], hi[:5], clo, chi)
+    with pytest.raises(_LPFailure, match="refused addRows"):
+        lp.add_rows(big[3:4], lo[5:6], hi[5:6])

@@ -140,8 +140,14 @@ class _LP:
                  int(hs.ObjSense.kMaximize), 0.0, c, col_lo, col_hi, row_lo, row_hi,
                  start, rows.astype(np.int32), At[keep], self._integrality(n_col))
         self.h.clearModel()
-        self.h.passModel(*model)
+        self._check(self.h.passModel(*model), "passModel")
         return self._run(model)
+
+    def _check(self, status: object, call: str) -> None:
+        """A call HiGHS refused (``kError``, e.g. a coefficient beyond its infinity) leaves
+        the model as it was: fail the update rather than solve the wrong LP."""
+        if status == self.hs.HighsStatus.kError:
+            raise _LPFailure(f"HSVI stage LP: HiGHS refused {call}")
 
     def add_rows(self, A: NDArray, row_lo: NDArray, row_hi: NDArray
                  ) -> tuple[NDArray, NDArray, float]:
@@ -152,8 +158,8 @@ class _LP:
         rows, cols = np.nonzero(keep)
         start = np.zeros(A.shape[0], dtype=np.int32)
         np.cumsum(np.bincount(rows, minlength=A.shape[0])[:-1], out=start[1:])
-        self.h.addRows(A.shape[0], row_lo, row_hi, int(cols.size), start,
-                       cols.astype(np.int32), A[keep])
+        self._check(self.h.addRows(A.shape[0], row_lo, row_hi, int(cols.size), start,
+                                   cols.astype(np.int32), A[keep]), "addRows")
         return self._run(None)
 
     def _run(self, model: tuple | None) -> tuple[NDArray, NDArray, float]:
@@ -165,7 +171,7 @@ class _LP:
                 self.h.clearSolver()
             else:
                 self.h.clearModel()
-                self.h.passModel(*model)
+                self._check(self.h.passModel(*model), "passModel")
             self.h.setOptionValue("presolve", "on")
             self.h.run()
             self.h.setOptionValue("presolve", "off")
@@ -308,14 +314,13 @@ class _Bounds:
         order = [iw, ip]
         for rnd in range(1, MAX_CUT_ROUNDS + 1):
             p, w, zw, zp = x[:S], x[S:2 * S], x[2 * S], x[2 * S + 1]
-            if rnd == MAX_CUT_ROUNDS:  # every α-vector left
-                nw_new = np.setdiff1d(np.arange(len(Aw_all)), iw)
-                np_new = np.setdiff1d(np.arange(len(Ap_all)), ip)
-            else:
-                nw_new = _cuts(Aw_all, w, zw, iw) if has_w else iw[:0]
-                np_new = _cuts(Ap_all, p, zp, ip)
+            nw_new = _cuts(Aw_all, w, zw, iw) if has_w else iw[:0]
+            np_new = _cuts(Ap_all, p, zp, ip)
             if not (len(nw_new) + len(np_new)):
                 break
+            if rnd == MAX_CUT_ROUNDS:  # still cut: every α-vector left
+                nw_new = np.setdiff1d(np.arange(len(Aw_all)), iw) if has_w else iw[:0]
+                np_new = np.setdiff1d(np.arange(len(Ap_all)), ip)
             iw, ip = np.concatenate([iw, nw_new]), np.concatenate([ip, np_new])
             kind_w += [np.ones(len(nw_new), bool), np.zeros(len(np_new), bool)]
             order += [nw_new, np_new]
@@ -325,6 +330,8 @@ class _Bounds:
         is_w = np.concatenate(kind_w)
         which = np.concatenate(order)
         cut_dual = np.abs(dual[S:])
+        if cut_dual.size != is_w.size:  # every row added must have its dual
+            raise _LPFailure(f"HSVI stage LP: {cut_dual.size} cut duals for {is_w.size} cuts")
         mu, nu = cut_dual[is_w], cut_dual[~is_w]
         Aw, Ap = Aw_all[which[is_w]], Ap_all[which[~is_w]]
         nw = len(Aw)
