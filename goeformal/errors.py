@@ -39,10 +39,10 @@ class InvalidArgument(ValueError):
     def __init__(self, argument: str, message: str, *, also: tuple[str, ...] = ()) -> None:
         super().__init__(message)
         self.argument = argument
-        self.arguments = (argument, *also)
+        self.arguments = (argument, *((also,) if isinstance(also, str) else also))
 
-    def __reduce__(self):  # picklable across worker processes, with every argument named
-        return (type(self), (self.argument, str(self)), {"arguments": self.arguments})
+    def __reduce__(self):  # picklable across worker processes, with every attribute
+        return (type(self), (self.argument, str(self)), dict(self.__dict__))
 
 
 class ImpossibleObservationError(InvalidArgument):

@@ -165,7 +165,9 @@ def test_figure_bad_arguments(capsys, tmp_path, args, prefix):
         (("leakage", "--policy", "ade", "--l-max=0.3", "--steps", "5"),
          "error: --l-max: l_min must be <= l_max"),
         (("leakage", "--policy", "ade", "--l-min", "0.8", "--l-max", "0.7", "--steps", "5"),
-         "error: --l-min: l_min must be <= l_max"),
+         "error: --l-min: l_min must be <= l_max"),  # both typed: the first one
+        (("leakage", "--policy", "ade", "--l-max", "0.7", "--l-min", "0.8", "--steps", "5"),
+         "error: --l-max: l_min must be <= l_max"),
         (("reproduce", "--jobs", "0"), "error: --jobs: jobs must be >= 1"),
         # the message's own "scheduler: " is not repeated after the option
         (("reproduce", "--scheduler", "tcp://127.0.0.1:1"),

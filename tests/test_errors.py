@@ -29,3 +29,11 @@ def test_single_argument_errors_and_impossible_observations_pickle_whole() -> No
     assert type(back) is ImpossibleObservationError
     assert (back.step, back.argument, back.arguments, str(back)) == (
         3, "pulls", ("pulls",), str(imp))
+
+
+def test_a_bare_string_for_also_is_one_argument() -> None:
+    exc = InvalidArgument("l_min", "l_min must be <= l_max", also="l_max")
+    assert exc.arguments == ("l_min", "l_max")
+    exc.add_note("from a worker")
+    back = pickle.loads(pickle.dumps(exc))
+    assert back.arguments == ("l_min", "l_max") and back.__notes__ == ["from a worker"]

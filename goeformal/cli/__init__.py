@@ -37,13 +37,16 @@ def _error_line(exc: Exception, args: list[str]) -> str:
     cmd = typer.main.get_command(app).commands.get(command)  # type: ignore[attr-defined]
     options = {o for p in getattr(cmd, "params", ()) for o in getattr(p, "opts", ())}
     if isinstance(exc, InvalidArgument):
-        named = [(a, _OPTION_OF.get(a, "--" + a.replace("_", "-"))) for a in exc.arguments]
-        named = [(a, o) for a, o in named if o in options | {"WHICH"}]
-        typed = [(a, o) for a, o in named
-                 if any(x == o or x.startswith(o + "=") for x in args[1:])]
+        named = [_OPTION_OF.get(a, "--" + a.replace("_", "-")) for a in exc.arguments]
+        named = [o for o in named if o in options | {"WHICH"}]
+
+        def typed_at(option: str) -> int:  # where the user typed it (len(args): not typed)
+            return next((i for i, x in enumerate(args) if i and (
+                x == option or x.startswith(option + "="))), len(args))
+
         if named:
-            argument, option = (typed or named)[0]
-            return f"error: {option}: {msg.removeprefix(argument + ': ')}"
+            option = min(named, key=typed_at)  # the first typed; else the first named
+            return f"error: {option}: {msg.removeprefix(exc.argument + ': ')}"
     return f"error: {msg}"
 
 
