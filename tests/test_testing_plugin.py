@@ -32,6 +32,12 @@ def _block(first_line: str) -> str:
     return found[0]
 
 
+#: The variables by which hypothesis (6.17x, ``is_in_ci``) recognises a CI server.
+_CI_VARIABLES = {"CI", "__TOX_ENVIRONMENT_VARIABLE_ORIGINAL_CI", "TF_BUILD", "bamboo.buildKey",
+                 "BUILDKITE", "CIRCLECI", "CIRRUS_CI", "CODEBUILD_BUILD_ID", "GITHUB_ACTIONS",
+                 "GITLAB_CI", "HEROKU_TEST_RUN_ID", "TEAMCITY_VERSION"}
+
+
 def _env() -> dict[str, str]:
     """The environment minus anything that would stop pytest from autoloading plugins:
     every run below loads the plugin through its ``pytest11`` entry point, never ``-p``."""
@@ -103,16 +109,20 @@ def test_profiles_are_left_alone_unless_asked(tmp_path):
         encoding="utf-8",
     )
     # Without the option the active profile is whatever hypothesis picks without the
-    # plugin: "default", or "ci" where hypothesis detects a CI server (the CI variable,
-    # among others). Both environments are run, so the test means the same everywhere.
-    for env in (_env(), {**_env(), "CI": "true"}):
+    # plugin: "default", or "ci" where hypothesis detects a CI server. Both environments
+    # are run (the CI variables removed, then CI=true), so the test means the same on a
+    # laptop and on CI.
+    local = {k: v for k, v in _env().items() if k not in _CI_VARIABLES}
+    for env, expected in ((local, "PROFILE default 100"), ({**local, "CI": "true"}, None)):
         plain = _pytest(tmp_path, "test_p.py", "-q", "-s", env=env)
         alone = _pytest(tmp_path, "test_p.py", "-q", "-s", "-p", "no:goeformal", env=env)
         line = re.search(r"^PROFILE .*$", plain.stdout, re.M)
-        assert line is not None, plain.stdout
+        base = re.search(r"^PROFILE .*$", alone.stdout, re.M)
+        assert line is not None and base is not None, (plain.stdout, alone.stdout)
         assert not line.group(0).startswith("PROFILE goeformal-"), plain.stdout
-        assert re.search(r"^PROFILE .*$", alone.stdout, re.M).group(0) == line.group(0), (
-            plain.stdout, alone.stdout)
+        assert base.group(0) == line.group(0), (plain.stdout, alone.stdout)
+        if expected is not None:
+            assert line.group(0) == expected, plain.stdout
     for arg in ("--goeformal-profile=thorough", "--hypothesis-profile=goeformal-thorough"):
         asked = _pytest(tmp_path, "test_p.py", "-q", "-s", arg)
         assert "PROFILE goeformal-thorough 5000" in asked.stdout, (arg, asked.stdout)
