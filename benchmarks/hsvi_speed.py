@@ -33,7 +33,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 RESULT = ROOT / "benchmarks" / "hsvi_speed.json"
 
-#: ``(γ, ε)`` points: the two of the paper-instance table that do not reach 1 % in 540 s.
+#: ``(γ, ε)`` points: the two slowest of the paper-instance table (docs/game.md §9).
 POINTS = ((0.9, 1.0), (0.9, 0.25))
 
 _WORKER = """
@@ -58,7 +58,9 @@ def _git(*args: str) -> str:
 def _run(tree: Path, gamma: float, eps: float, seconds: float) -> dict[str, Any]:
     env = {**os.environ, "PYTHONPATH": str(tree)}
     out = subprocess.run([sys.executable, "-c", _WORKER, str(gamma), str(eps), str(seconds)],
-                         cwd=tree, env=env, check=True, capture_output=True, text=True)
+                         cwd=tree, env=env, capture_output=True, text=True)
+    if out.returncode:
+        raise RuntimeError(f"{tree}: the HSVI worker failed:\n{out.stderr}")
     res = json.loads(out.stdout.strip().splitlines()[-1])
     if not Path(res["module"]).resolve().is_relative_to(tree.resolve()):
         raise RuntimeError(f"{tree}: imported goeformal from {res['module']}")
@@ -110,8 +112,8 @@ def section(res: dict[str, Any]) -> list[str]:
                  f"| [{n['lower']:.4f}, {n['upper']:.4f}] | {100 * o['relative_gap']:.2f} % "
                  f"| {100 * n['relative_gap']:.2f} % |")
     L += ["", "What changed: the stage LPs are passed to HiGHS as arrays (no `HighsLp` "
-          "object, no scipy matrix; on 400 random LPs of up to 60 rows, 0.80 against "
-          "1.13 ms a solve with the same solutions bit for bit, measured once by hand), and "
+          "object, no scipy matrix; `tests/test_hsvi.py::test_stage_lp_solve_matches_linprog` "
+          "certifies its optima), and "
           "the upper stage LP's cutting planes are added as rows to the live model and "
           "re-solved from its basis instead of rebuilt "
           "(`tests/test_hsvi.py::test_stage_lp_rows_added_warm_equal_a_cold_solve`). The "
