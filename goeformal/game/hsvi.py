@@ -114,13 +114,6 @@ class _LP:
         for key, val in (("output_flag", False), ("primal_feasibility_tolerance", LP_TOL),
                          ("dual_feasibility_tolerance", LP_TOL), ("presolve", "off")):
             self.h.setOptionValue(key, val)
-        self._int: NDArray[np.int32] = np.zeros(0, dtype=np.int32)
-
-    def _integrality(self, n: int) -> NDArray[np.int32]:
-        """All-continuous integrality markers for ``n`` columns (reused buffer)."""
-        if len(self._int) < n:
-            self._int = np.zeros(2 * n, dtype=np.int32)
-        return self._int[:n]
 
     def solve(self, c: NDArray, A: NDArray, row_lo: NDArray, row_hi: NDArray,
               col_lo: NDArray, col_hi: NDArray) -> tuple[NDArray, NDArray, float]:
@@ -138,7 +131,8 @@ class _LP:
         np.cumsum(np.bincount(cols, minlength=n_col), out=start[1:])
         model = (n_col, n_row, int(rows.size), int(hs.MatrixFormat.kColwise),
                  int(hs.ObjSense.kMaximize), 0.0, c, col_lo, col_hi, row_lo, row_hi,
-                 start, rows.astype(np.int32), At[keep], self._integrality(n_col))
+                 start, rows.astype(np.int32), At[keep],
+                 np.zeros(n_col, dtype=np.int32))  # every column continuous
         self.h.clearModel()
         self._check(self.h.passModel(*model), "passModel")
         return self._run(model)
